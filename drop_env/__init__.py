@@ -1,0 +1,8 @@
+"""drop_env: the spring-mass network of a vibrated liquid drop, as a validated simulator,
+its analyses, Gymnasium environments and PPO baselines."""
+from .network import Network, NetworkSpec, relax
+from .physics import Rollout, Stability, State, build_kernel
+from .scene import Scene
+
+__version__ = "0.1.0"
+__all__ = ["Scene", "NetworkSpec", "Network", "relax", "Stability", "State", "Rollout", "build_kernel"]

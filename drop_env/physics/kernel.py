@@ -1,0 +1,120 @@
+"""The Kernel: a Scene turned into something that advances a batch of networks.
+
+Every backend shares this front: validation of input, initial states, and the
+bookkeeping of records. A backend only implements ``_advance``, which moves a State
+(in place) by n substeps and fills the record buffers, checking every state it reaches
+for blow-up (see :mod:`drop_env.physics.stability`).
+"""
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from ..network.network import Network
+from ..scene import Scene
+from .energy import total_energy
+from .state import Rollout, State
+from .tableaus import get_tableau
+
+
+def _as_batch(name: str, value, batch: int, hint: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(batch, float(arr))
+    if arr.shape != (batch,):
+        raise ValueError(f"{name} has shape {arr.shape}; give a number or an array of shape ({batch},)")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        bad = arr[~(np.isfinite(arr) & (arr >= 0))][0]
+        raise ValueError(f"{name}={bad!r} is not a finite number >= 0; {hint}")
+    return arr
+
+
+class Kernel:
+    """Advances B independent networks of one scene, each with its own a′ and f′."""
+
+    backend = "abstract"
+
+    def __init__(self, scene: Scene):
+        if not isinstance(scene, Scene):
+            raise ValueError(f"scene={scene!r} must be a drop_env.Scene")
+        self.scene = scene
+        self.network = Network.from_spec(scene.network)
+        self.tableau = get_tableau(scene.integrator)
+
+    @property
+    def start_positions(self) -> np.ndarray:
+        if self.scene.start == "relaxed":
+            from ..network.relax import relaxed_positions  # relax builds on the physics package
+
+            return relaxed_positions(self.scene.network)
+        return self.network.positions
+
+    def initial_state(self, batch: int = 1, *, perturbation: float = 0.0, rng=None,
+                      positions=None, velocities=None, phase=0.0) -> State:
+        """B members at rest at the scene's start (or at ``positions``), each free mass
+        displaced by a draw from N(0, perturbation²) per coordinate from ``rng``."""
+        if not isinstance(batch, numbers.Integral) or batch < 1:
+            raise ValueError(f"batch={batch!r} must be an integer >= 1")
+        n = self.network.n_masses
+        pos = self.start_positions if positions is None else np.asarray(positions, dtype=float)
+        if pos.shape == (n, 2):
+            pos = np.broadcast_to(pos, (batch, n, 2))
+        if pos.shape != (batch, n, 2):
+            raise ValueError(f"positions have shape {pos.shape}; expected ({n}, 2) or ({batch}, {n}, 2)")
+        pos = np.array(pos, dtype=float)
+        vel = np.zeros_like(pos) if velocities is None else np.array(np.broadcast_to(velocities, pos.shape), dtype=float)
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
+            raise ValueError("positions and velocities must be finite (no NaN or inf)")
+        if not (np.isfinite(perturbation) and perturbation >= 0):
+            raise ValueError(f"perturbation={perturbation!r} must be a finite number >= 0")
+        if perturbation > 0:
+            rng = np.random.default_rng(rng)
+            pos[:, ~self.network.fixed] += rng.normal(0.0, perturbation, size=pos[:, ~self.network.fixed].shape)
+        fixed = self.network.fixed
+        pos[:, fixed] = self.network.positions[fixed]
+        vel[:, fixed] = 0.0
+        ph = np.mod(_as_batch("phase", phase, batch, "give the forcing phase in radians"), 2 * np.pi)
+        return State(
+            positions=pos, velocities=vel, phase=ph,
+            step=np.zeros(batch, np.int64), status=np.zeros(batch, np.int8),
+            fail_step=np.full(batch, -1, np.int64),
+            energy_ref=total_energy(pos, vel, self.network.edges, self.network.rest_lengths),
+            dt=self.scene.dt,
+        )
+
+    def advance(self, state: State, n_steps: int, a, f) -> Rollout:
+        """Advance every running member by ``n_steps`` substeps with forcing amplitude
+        ``a`` (a′) and frequency ``f`` (f′, cycles per unit time), each a number or (B,).
+        The forcing phase is integrated, so a change of f′ between calls never makes
+        the force jump. Returns a new State and the records the scene asked for."""
+        if not isinstance(state, State):
+            raise ValueError(f"state must be a State from initial_state(), not {type(state).__name__}")
+        n = self.network.n_masses
+        B = state.batch_size
+        if state.positions.shape != (B, n, 2) or state.velocities.shape != (B, n, 2):
+            raise ValueError(f"state arrays have shape {state.positions.shape}; this scene's network needs (B, {n}, 2)")
+        if state.dt != self.scene.dt:
+            raise ValueError(f"state.dt={state.dt} differs from the scene's dt={self.scene.dt}; make the state with this kernel")
+        if not isinstance(n_steps, numbers.Integral) or n_steps < 0:
+            raise ValueError(f"n_steps={n_steps!r} must be an integer >= 0")
+        every = self.scene.record_every
+        if self.scene.record and n_steps % every:
+            raise ValueError(f"n_steps={n_steps} is not a multiple of record_every={every}; make it one")
+        a = _as_batch("a", a, B, "a′ is the forcing amplitude, e.g. 4.8")
+        f = _as_batch("f", f, B, "f′ is the forcing frequency, e.g. 1.38")
+        out = state.copy()
+        start = out.step.copy()
+        n_samples = n_steps // every if self.scene.record else 0
+        record = {name: self._buffer(name, B, n_samples) for name in self.scene.record}
+        self._advance(out, int(n_steps), a, 2 * np.pi * f, record)
+        steps = start[:, None] + every * np.arange(1, n_samples + 1)[None, :]
+        return Rollout(out, record, steps if self.scene.record else None)
+
+    def _buffer(self, name: str, B: int, T: int) -> np.ndarray:
+        if name in ("positions", "velocities"):
+            return np.empty((B, T, self.network.n_masses, 2))
+        return np.empty((B, T))
+
+    def _advance(self, state: State, n_steps: int, a: np.ndarray, omega: np.ndarray, record: dict):
+        raise NotImplementedError

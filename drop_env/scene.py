@@ -1,0 +1,70 @@
+"""A Scene names everything a run needs; the engine builds only what it asks for."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .network.spec import NetworkSpec
+from .physics.forces import DAMPING_LAWS
+from .physics.stability import Stability
+from .physics.tableaus import TABLEAUS
+
+RECORDABLE = ("positions", "velocities", "energy", "phase")
+STARTS = ("lattice", "relaxed")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Model, integrator and recording of a run.
+
+    Args:
+        network: which network (rule and layer counts, or an edge list).
+        damping: damping law, one of ``"axial"``, ``"relative"``, ``"paper-eq7"``,
+            ``"none"`` (see :mod:`drop_env.physics.forces`).
+        b: damping constant b′ of eq. 7.
+        forcing: whether the radial forcing a′ sin φ ĉ_i acts (off: a′ is ignored and
+            nothing of it is computed).
+        integrator: a tableau name of :mod:`drop_env.physics.tableaus` (``"rk4"``, the
+            paper's choice, ...).
+        dt: the substep h (the paper uses 0.001).
+        start: ``"lattice"`` (layer k on radius k, pre-stressed) or ``"relaxed"`` (the
+            static equilibrium of :func:`drop_env.network.relax`).
+        record: what to record every ``record_every`` substeps, from ``RECORDABLE``;
+            nothing is computed or stored for what is not named.
+        record_every: substeps between recorded samples.
+        stability: limits of blow-up detection.
+    """
+
+    network: NetworkSpec = field(default_factory=NetworkSpec)
+    damping: str = "axial"
+    b: float = 1.0
+    forcing: bool = True
+    integrator: str = "rk4"
+    dt: float = 1.0e-3
+    start: str = "lattice"
+    record: tuple[str, ...] = ()
+    record_every: int = 1
+    stability: Stability = field(default_factory=Stability)
+
+    def __post_init__(self):
+        if not isinstance(self.network, NetworkSpec):
+            raise ValueError(f"network={self.network!r} must be a NetworkSpec, e.g. NetworkSpec(rule='triangulated')")
+        if self.damping not in DAMPING_LAWS:
+            raise ValueError(f"unknown damping law {self.damping!r}; use one of {DAMPING_LAWS}")
+        if not (isinstance(self.b, (int, float)) and math.isfinite(self.b) and self.b >= 0):
+            raise ValueError(f"b={self.b!r} must be a finite number >= 0 (the paper uses b′ = 1)")
+        if self.integrator not in TABLEAUS:
+            raise ValueError(f"unknown integrator {self.integrator!r}; use one of {tuple(TABLEAUS)}")
+        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and 0 < self.dt <= 0.1):
+            raise ValueError(f"dt={self.dt!r} must lie in (0, 0.1]; the paper uses 0.001")
+        if self.start not in STARTS:
+            raise ValueError(f"unknown start {self.start!r}; use one of {STARTS}")
+        record = (self.record,) if isinstance(self.record, str) else tuple(self.record)
+        unknown = [r for r in record if r not in RECORDABLE]
+        if unknown:
+            raise ValueError(f"cannot record {unknown[0]!r}; choose from {RECORDABLE}")
+        object.__setattr__(self, "record", tuple(dict.fromkeys(record)))
+        if not (isinstance(self.record_every, int) and self.record_every >= 1):
+            raise ValueError(f"record_every={self.record_every!r} must be an integer >= 1")
+        if not isinstance(self.stability, Stability):
+            raise ValueError(f"stability={self.stability!r} must be a Stability(...)")
