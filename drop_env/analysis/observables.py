@@ -68,7 +68,7 @@ def polygon_modes(positions, network: Network, layer: int, reference=None) -> Po
     amp = 2.0 * np.abs(c)
     if n % 2 == 0:
         amp[..., -1] *= 0.5  # the Nyquist lobe count n/2 has no conjugate partner
-    return PolygonModes(lobes, amp, np.angle(c))
+    return PolygonModes(lobes, amp, -np.angle(c))
 
 
 def tangential_displacement(positions, reference) -> np.ndarray:
