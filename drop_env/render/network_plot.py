@@ -78,7 +78,8 @@ class NetworkArtists:
         if a is None:
             self.label.set_text(f"φ = {np.mod(phase, 2 * np.pi):.2f}")
         else:
-            self.label.set_text(f"a′ sin φ = {a * np.sin(phase):+.2f}")
+            # round first so that a force of -0.001 does not print as "-0.00"
+            self.label.set_text(f"a′ sin φ = {round(a * np.sin(phase), 2) + 0.0:+.2f}")
 
 
 def _dial(network: Network) -> tuple[float, float, float]:
