@@ -1,0 +1,138 @@
+"""The simulator CLI, its figure and the network drawing."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drop_env import Network, NetworkSpec, Scene, build_kernel
+from drop_env.cli import SUBCOMMANDS, main
+from drop_env.cli.simulate import scene_from_json
+from drop_env.render import network_rgb
+
+OPTIONS = ["--a", "--f", "--t", "--out", "--damping", "--b", "--rule", "--layers", "--integrator",
+           "--dt", "--start", "--perturbation", "--seed", "--record-every", "--backend", "--no-forcing"]
+
+
+def test_help_lists_every_option(capsys):
+    assert main(["simulate", "--help"]) == 0
+    text = capsys.readouterr().out
+    for option in OPTIONS:
+        assert option in text
+    assert "cycles per unit" in text and "nondimensional time" in text
+
+
+def test_subcommands_are_registered(capsys):
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    for name in SUBCOMMANDS:
+        assert name in text
+
+
+def test_end_to_end_subprocess(tmp_path):
+    """``python -m drop_env`` on the default (numba) backend writes all three files."""
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "drop_env", "simulate", "--t", "1", "--out", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["radii.png", "run.npz", "scene.json"]
+    with np.load(out / "run.npz") as z:
+        assert z["positions"].shape == (101, 49, 2)
+        assert str(z["backend"]) == "numba"
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("short")
+    argv = ["simulate", "--a", "4.8", "--f", "1.38", "--t", "2", "--record-every", "10", "--seed", "7",
+            "--perturbation", "0.02", "--backend", "numpy", "--record-velocities", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    return out
+
+
+def test_short_run_files(short_run):
+    with np.load(short_run / "run.npz") as z:
+        assert z["positions"].shape == (201, 49, 2)
+        assert z["velocities"].shape == (201, 49, 2)
+        assert z["energy"].shape == z["phase"].shape == z["times"].shape == (201,)
+        np.testing.assert_array_equal(z["steps"], 10 * np.arange(201))
+        np.testing.assert_allclose(z["times"], 0.01 * np.arange(201), rtol=0, atol=1e-12)
+        for key in ("positions", "velocities", "energy", "phase", "final_positions", "final_velocities"):
+            assert np.all(np.isfinite(z[key])), key
+        assert int(z["status"]) == 0 and str(z["reason"]) == "ok" and int(z["final_step"]) == 2000
+        assert float(z["a"]) == 4.8 and float(z["f"]) == 1.38
+        assert z["edges"].shape == (120, 2)
+        np.testing.assert_array_equal(z["layers"], [1, 8, 16, 24])
+        np.testing.assert_array_equal(z["final_positions"], z["positions"][-1])
+        scene_text = str(z["scene"])
+    on_disk = json.loads((short_run / "scene.json").read_text())
+    assert on_disk["run"] == {"a": 4.8, "f": 1.38, "t": 2.0, "perturbation": 0.02, "seed": 7, "backend": "numpy"}
+    assert on_disk["scene"] == json.loads(scene_text)
+    assert scene_from_json(scene_text) == Scene(record=("positions", "energy", "phase", "velocities"),
+                                                record_every=10)
+    png = (short_run / "radii.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_short_run_equals_direct_kernel_run(short_run):
+    """The CLI's chunked run is the kernel's run: same seed, same positions, bit for bit."""
+    scene = Scene(record=("positions", "energy", "phase"), record_every=10)
+    kernel = build_kernel(scene, backend="numpy")
+    state = kernel.initial_state(1, perturbation=0.02, rng=7)
+    roll = kernel.advance(state, 2000, 4.8, 1.38)
+    with np.load(short_run / "run.npz") as z:
+        np.testing.assert_array_equal(z["positions"][0], state.positions[0])
+        np.testing.assert_array_equal(z["positions"][1:], roll.record["positions"][0])
+        np.testing.assert_array_equal(z["energy"][1:], roll.record["energy"][0])
+        np.testing.assert_array_equal(z["final_velocities"], roll.state.velocities[0])
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["--damping", "foo"], ["'foo'", "axial"]),
+    (["--a", "nan"], ["--a", "nan"]),
+    (["--f", "-1"], ["--f", "-1"]),
+    (["--layers", "1,8,2"], ["layers=(1, 8, 2)", "at least 3"]),
+    (["--dt", "0.5"], ["dt=0.5", "0.001"]),
+    (["--t", "0.001"], ["t=0.001", "--record-every"]),
+    (["--record-every", "0"], ["--record-every", "'0'"]),
+])
+def test_bad_option_names_the_value(tmp_path, capsys, argv, names):
+    out = tmp_path / "never"
+    assert main(["simulate", "--out", str(out), "--backend", "numpy", "--quiet", *argv]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for name in names:
+        assert name in err
+    assert not out.exists()
+
+
+def test_blow_up_is_reported_and_written(tmp_path, capsys):
+    out = tmp_path / "blow"
+    code = main(["simulate", "--dt", "0.1", "--a", "20", "--t", "5", "--record-every", "1",
+                 "--backend", "numpy", "--quiet", "--out", str(out)])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "blew up" in err and "at substep" in err
+    with np.load(out / "run.npz") as z:
+        assert int(z["status"]) != 0 and int(z["fail_step"]) > 0
+        # Only the samples before the failure: the last one is the last good state.
+        assert len(z["times"]) == int(z["fail_step"])
+        np.testing.assert_array_equal(z["positions"][-1], z["final_positions"])
+        for key in ("positions", "energy", "phase", "final_velocities"):
+            assert np.all(np.isfinite(z[key])), key
+    assert (out / "radii.png").exists()
+
+
+def test_network_rgb_frames():
+    net = Network.from_spec(NetworkSpec())
+    img = network_rgb(net.positions, net, phase=1.0, a=4.8, size=(320, 240))
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+    moved = net.positions * 1.2
+    assert not np.array_equal(img, network_rgb(moved, net, phase=1.0, a=4.8, size=(320, 240)))
+    # The cached figure is redrawn, not accumulated: the same state gives the same frame.
+    np.testing.assert_array_equal(img, network_rgb(net.positions, net, phase=1.0, a=4.8, size=(320, 240)))
+    with pytest.raises(ValueError, match="shape"):
+        network_rgb(net.positions[:5], net)
