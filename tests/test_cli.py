@@ -136,3 +136,36 @@ def test_network_rgb_frames():
     np.testing.assert_array_equal(img, network_rgb(net.positions, net, phase=1.0, a=4.8, size=(320, 240)))
     with pytest.raises(ValueError, match="shape"):
         network_rgb(net.positions[:5], net)
+
+
+def test_strains_of_the_lattice():
+    """Spokes have rest length (λ = 1); a ring of n masses on radius k has sides 2k sin(π/n)."""
+    from drop_env.render.network_plot import strains
+
+    net = Network.from_spec(NetworkSpec())
+    lam = strains(net.positions, net)
+    spokes = net.edges[:, 0] == 0
+    np.testing.assert_allclose(lam[spokes], 1.0, rtol=0, atol=1e-14)
+    ring1 = (net.layer_of[net.edges[:, 0]] == 1) & (net.layer_of[net.edges[:, 1]] == 1)
+    assert ring1.sum() == 8
+    np.testing.assert_allclose(lam[ring1], 2 * np.sin(np.pi / 8), rtol=1e-14)
+
+
+def test_draw_network_fixed_frame_and_bad_limits():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from drop_env.render import draw_network
+
+    net = Network.from_spec(NetworkSpec())
+    ax = Figure().add_subplot()
+    artists = draw_network(ax, net.positions, net, phase=0.5, a=2.0)
+    limits = (ax.get_xlim(), ax.get_ylim())
+    artists.update(net.positions * 1.3, phase=1.5)
+    assert (ax.get_xlim(), ax.get_ylim()) == limits
+    assert limits[0] == pytest.approx((-4.8, 4.8), abs=1e-12) and limits[1] == limits[0]
+    assert artists.label.get_text() == f"a′ sin φ = {2.0 * np.sin(1.5):+.2f}"
+    with pytest.raises(ValueError, match="strain_limits"):
+        draw_network(ax, net.positions, net, strain_limits=(1.1, 1.3))

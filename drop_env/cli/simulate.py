@@ -245,7 +245,7 @@ def run(args) -> int:
                  phase=res["phase"], forcing=scene.forcing, title=title, note=note)
     if failed:
         print(f"drop-env simulate: the run blew up: {res['reason']} (t′ = {res['fail_step'] * scene.dt:.6g}); "
-              f"wrote the {len(res['times'])} samples recorded before it to {out_dir}. "
+              f"wrote the {len(res['times'])} sample(s) recorded before it to {out_dir}. "
               "A smaller --dt or a smaller --a may keep it finite.", file=sys.stderr)
         return 1
     if not args.quiet:

@@ -1,6 +1,7 @@
 """Figures of a simulated run (the paper's Fig. 2a style), written as PNG."""
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ def radii_figure(path, times, positions, network: Network, *, a: float, f: float
 
     masses = outer_layer_masses(network)
     r = radii(positions[:, [m for _, m in masses]])
-    window = ZOOM_PERIODS / f if forcing and f > 0 else 10.0
+    window = min(ZOOM_PERIODS / f if forcing and f > 0 else 10.0, times[-1] - times[0])
     zoom = times >= times[-1] - window
     for col, (layer, m) in enumerate(masses):
         label = f"layer {layer + 1} (mass {m}, {network.layers[layer]} in ring)"
@@ -64,8 +65,8 @@ def radii_figure(path, times, positions, network: Network, *, a: float, f: float
     fig.colorbar(artists.springs, ax=ax_net, shrink=0.7, label="strain λ = length / rest length")
     ax_net.set_title(f"network at t′ = {times[-1]:.4g}", fontsize=10)
     if note:
-        ax_net.text(0.5, 0.02, note, transform=ax_net.transAxes, ha="center", va="bottom",
-                    color="tab:red", fontsize=9, wrap=True)
+        # As the x label, so that the layout makes room for it below the drawing.
+        ax_net.set_xlabel(textwrap.fill(note, 60), color="tab:red", fontsize=9)
     if title:
         fig.suptitle(title, fontsize=11)
     fig.savefig(Path(path), dpi=110)
