@@ -25,7 +25,7 @@ def _as_batch(name: str, value, batch: int, hint: str) -> np.ndarray:
     if arr.shape != (batch,):
         raise ValueError(f"{name} has shape {arr.shape}; give a number or an array of shape ({batch},)")
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        bad = arr[~(np.isfinite(arr) & (arr >= 0))][0]
+        bad = float(arr[~(np.isfinite(arr) & (arr >= 0))][0])  # a plain float reads as 'nan', not 'np.float64(nan)'
         raise ValueError(f"{name}={bad!r} is not a finite number >= 0; {hint}")
     return arr
 
@@ -63,7 +63,12 @@ class Kernel:
         if pos.shape != (batch, n, 2):
             raise ValueError(f"positions have shape {pos.shape}; expected ({n}, 2) or ({batch}, {n}, 2)")
         pos = np.array(pos, dtype=float)
-        vel = np.zeros_like(pos) if velocities is None else np.array(np.broadcast_to(velocities, pos.shape), dtype=float)
+        vel = np.zeros_like(pos) if velocities is None else np.asarray(velocities, dtype=float)
+        if vel.shape == (n, 2):
+            vel = np.broadcast_to(vel, pos.shape)
+        if vel.shape != pos.shape:
+            raise ValueError(f"velocities have shape {vel.shape}; expected ({n}, 2) or ({batch}, {n}, 2)")
+        vel = np.array(vel, dtype=float)
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
             raise ValueError("positions and velocities must be finite (no NaN or inf)")
         if not (np.isfinite(perturbation) and perturbation >= 0):
