@@ -3,6 +3,7 @@ its analyses, Gymnasium environments and PPO baselines."""
 from .network import Network, NetworkSpec, relax
 from .physics import Rollout, Stability, State, build_kernel
 from .scene import Scene
+from . import envs  # registers the ids
 
 __version__ = "0.1.0"
 __all__ = ["Scene", "NetworkSpec", "Network", "relax", "Stability", "State", "Rollout", "build_kernel"]

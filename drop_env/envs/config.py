@@ -1,0 +1,161 @@
+"""Every keyword argument of the drop environments, validated once, turned into a Scene.
+
+The environments, the vector environments and the SB3 adapter all take these keywords;
+:class:`EnvConfig` is the one place that checks them, so a bad value raises the same
+``ValueError`` whichever way the environment was made.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from ..network.spec import NetworkSpec
+from ..physics.stability import Stability
+from ..scene import Scene
+
+OBS_MODES = ("features", "full")
+BACKENDS = ("numba", "numpy")
+
+# The regime map of the paper (its figures use 0.5 <= a' <= 7.12, 1.22 <= f' <= 1.8 and
+# its bifurcation diagram spans roughly these ranges): the defaults of the action mapping.
+A_RANGE = (0.0, 8.0)
+F_RANGE = (1.0, 2.0)
+
+
+def _number(name: str, value, *, low=None, high=None, low_open=False, hint: str = "") -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value <= high
+    if not ok:
+        rng = f"{'(' if low_open else '['}{low}, {high if high is not None else 'inf'}]"
+        raise ValueError(f"{name}={value!r} must be a finite number in {rng}; {hint}")
+    return float(value)
+
+
+def _int(name: str, value, *, low: int, hint: str = "") -> int:
+    if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
+        raise ValueError(f"{name}={value!r} must be an integer >= {low}; {hint}")
+    return value
+
+
+def _range(name: str, value, low: float, hint: str) -> tuple[float, float]:
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} must be a pair (min, max); {hint}") from None
+    lo = _number(f"{name}[0]", lo, low=low, hint=hint)
+    hi = _number(f"{name}[1]", hi, low=low, hint=hint)
+    if hi < lo:
+        raise ValueError(f"{name}={value!r} has max < min; {hint}")
+    return (lo, hi)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The physical and control options shared by both tasks (see docs/ENVIRONMENTS.md).
+
+    Args:
+        rule, layers, edges: the network (:class:`drop_env.NetworkSpec`).
+        damping, b, integrator, dt: the model and its integrator (:class:`drop_env.Scene`).
+        start: ``"relaxed"`` (static equilibrium, default) or ``"lattice"``.
+        perturbation: standard deviation of the Gaussian displacement of every free mass
+            coordinate drawn at reset from the env's RNG (breaks the 8-fold symmetry).
+        control_interval: simulated time an action is held (rounded to whole substeps).
+        sample_every: substeps between the samples the reward is computed from.
+        a_range, f_range: the forcing amplitude a′ and frequency f′ that actions -1 and +1
+            map to.
+        obs_mode: ``"features"`` (a short documented vector) or ``"full"`` (all positions
+            and velocities).
+        control_cost: weight of the cost ``control_cost * (a′ / a_max)²`` subtracted from
+            the reward each step.
+        instability_penalty: subtracted from the reward on the step at which the
+            simulation blows up (the episode then terminates).
+        backend: kernel backend, ``"numba"`` (fast) or ``"numpy"`` (reference).
+        stability: blow-up limits (:class:`drop_env.Stability`).
+        render_size: (width, height) of rendered frames in pixels.
+    """
+
+    rule: str = "triangulated"
+    layers: tuple[int, ...] = (1, 8, 16, 24)
+    edges: tuple[tuple[int, int], ...] | None = None
+    damping: str = "axial"
+    b: float = 1.0
+    integrator: str = "rk4"
+    dt: float = 1.0e-3
+    start: str = "relaxed"
+    perturbation: float = 0.01
+    control_interval: float = 0.5
+    sample_every: int = 10
+    a_range: tuple[float, float] = A_RANGE
+    f_range: tuple[float, float] = F_RANGE
+    obs_mode: str = "features"
+    control_cost: float = 0.0
+    instability_penalty: float = 10.0
+    backend: str = "numba"
+    stability: Stability = field(default_factory=Stability)
+    render_size: tuple[int, int] = (400, 400)
+
+    def __post_init__(self):
+        # The Scene and the NetworkSpec check their own fields; building them here makes a
+        # bad physical option fail at construction, before any kernel is compiled.
+        self.scene  # noqa: B018
+        _number("perturbation", self.perturbation, low=0.0, hint="e.g. 0.01 (rest lengths)")
+        _number("control_interval", self.control_interval, low=0.0, low_open=True,
+                hint="simulated time per action, e.g. 0.5")
+        _int("sample_every", self.sample_every, low=1, hint="substeps between reward samples, e.g. 10")
+        if self.n_substeps % self.sample_every:
+            raise ValueError(
+                f"control_interval={self.control_interval} is {self.n_substeps} substeps of dt={self.dt}, "
+                f"not a multiple of sample_every={self.sample_every}; change one of them")
+        object.__setattr__(self, "a_range", _range("a_range", self.a_range, 0.0, "forcing amplitudes a′ >= 0, e.g. (0.0, 8.0)"))
+        object.__setattr__(self, "f_range", _range("f_range", self.f_range, 0.0, "forcing frequencies f′ >= 0, e.g. (1.0, 2.0)"))
+        # Stroboscopic sampling finds a forcing period by the phase wrapping between two
+        # samples; that needs less than half a period between samples.
+        if self.f_range[1] * self.dt * self.sample_every >= 0.5:
+            raise ValueError(
+                f"f_range max {self.f_range[1]} * dt {self.dt} * sample_every {self.sample_every} >= 0.5: "
+                "samples would be half a forcing period apart or more; lower sample_every or dt")
+        if self.obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {self.obs_mode!r}; use one of {OBS_MODES}")
+        _number("control_cost", self.control_cost, low=0.0, hint="e.g. 0.0 (off) or 0.1")
+        _number("instability_penalty", self.instability_penalty, low=0.0, hint="e.g. 10.0")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend!r}; use one of {BACKENDS}")
+        try:
+            w, h = (int(v) for v in self.render_size)
+        except (TypeError, ValueError):
+            raise ValueError(f"render_size={self.render_size!r} must be (width, height), e.g. (400, 400)") from None
+        object.__setattr__(self, "render_size", (w, h))
+
+    @property
+    def network_spec(self) -> NetworkSpec:
+        return NetworkSpec(rule=self.rule, layers=tuple(self.layers), edges=self.edges)
+
+    @property
+    def scene(self) -> Scene:
+        """The scene of one control interval: positions and phase, every ``sample_every``."""
+        return Scene(network=self.network_spec, damping=self.damping, b=self.b, forcing=True,
+                     integrator=self.integrator, dt=self.dt, start=self.start,
+                     record=("positions", "phase"), record_every=self.sample_every,
+                     stability=self.stability)
+
+    @property
+    def n_substeps(self) -> int:
+        """Substeps per control interval."""
+        n = round(self.control_interval / self.dt)
+        if n < 1:
+            raise ValueError(f"control_interval={self.control_interval} is shorter than dt={self.dt}")
+        return n
+
+    @property
+    def render_fps(self) -> int:
+        """One frame per control interval, played in simulated real time (at least 1)."""
+        return max(1, round(1.0 / (self.n_substeps * self.dt)))
+
+
+def split_kwargs(cls, kwargs: dict) -> tuple[dict, dict]:
+    """Split keyword arguments into those of the dataclass ``cls`` and the rest."""
+    names = {f.name for f in fields(cls)}
+    return {k: v for k, v in kwargs.items() if k in names}, {k: v for k, v in kwargs.items() if k not in names}

@@ -1,0 +1,156 @@
+"""The batched core of every drop environment: B networks, one kernel call per step.
+
+The single environments are this core with B = 1, the vector environments and the SB3
+adapter the same core with B = n, so all of them compute the same numbers: a vector env
+seeded with s equals n single envs seeded with s, s+1, ..., s+n-1, step by step.
+Per step the core does a fixed number of vectorised numpy calls, independent of B.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+
+from ..analysis.observables import polygon_modes, radii
+from ..physics import build_kernel
+from .config import EnvConfig
+from .locking_task import LockingTask
+from .polygon_task import PolygonTask
+
+OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)
+
+
+class DropCore:
+    """B members of one environment configuration and one task."""
+
+    def __init__(self, config: EnvConfig, task: PolygonTask | LockingTask, batch: int):
+        if not isinstance(batch, int) or batch < 1:
+            raise ValueError(f"num_envs={batch!r} must be an integer >= 1")
+        self.config, self.batch = config, batch
+        self.kernel = build_kernel(config.scene, backend=config.backend)
+        self.network = net = self.kernel.network
+        self.equilibrium = np.array(self.kernel.start_positions)  # relaxing is costly: once
+        if isinstance(task, LockingTask):
+            per_step = math.ceil(config.n_substeps * config.dt * config.f_range[1]) + 1
+            self.task = task.bind(net, self.equilibrium, max_strobes_per_step=per_step)
+        else:
+            self.task = task.bind(net, self.equilibrium)
+        self.spec_task = task
+        eq_r = radii(self.equilibrium)
+        self._ring_layers = list(range(1, len(net.layers)))
+        self._mode_layers = self._ring_layers[-2:]  # the outer (up to two) rings' shapes
+        self._eq_layer_radius = net.layer_radii(self.equilibrium)[1:]
+        self._mode_refs = [eq_r[net.layer_slices[L]] for L in self._mode_layers]
+        self._free = ~net.fixed
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        n_obs = self._obs_size()
+        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float32)
+        self.rngs = [seeding.np_random(None)[0] for _ in range(batch)]
+        self.state = self.kernel.initial_state(batch, positions=self.equilibrium)
+        self.a = np.zeros(batch)
+        self.f = np.zeros(batch)
+        self.elapsed = np.zeros(batch, np.int64)
+        self.task.reset(batch, np.arange(batch), self.state)
+
+    # -- observation ------------------------------------------------------------------
+    def _obs_size(self) -> int:
+        net = self.network
+        if self.config.obs_mode == "full":
+            return 4 * net.n_masses + 4
+        return 2 * len(self._ring_layers) + sum(net.layers[L] // 2 for L in self._mode_layers) + 4
+
+    def observe(self, index=slice(None)) -> np.ndarray:
+        """Observations of the members ``index`` as float32 (b, obs_dim); see the env docs."""
+        st = self.state
+        pos, vel = st.positions[index], st.velocities[index]
+        tail = [np.sin(st.phase[index])[:, None], np.cos(st.phase[index])[:, None],
+                self.a[index][:, None], self.f[index][:, None]]
+        if self.config.obs_mode == "full":
+            parts = [pos.reshape(len(pos), -1), vel.reshape(len(vel), -1)] + tail
+        else:
+            net = self.network
+            r = radii(pos)
+            safe_r = np.where(r > 0, r, 1.0)
+            r_dot = np.where(r > 0, np.sum(pos * vel, axis=-1) / safe_r, 0.0)
+            rings = [net.layer_slices[L] for L in self._ring_layers]
+            mean_r = np.stack([r[:, s].mean(axis=-1) for s in rings], axis=-1) - self._eq_layer_radius
+            mean_r_dot = np.stack([r_dot[:, s].mean(axis=-1) for s in rings], axis=-1)
+            modes = [polygon_modes(pos, net, L, reference=ref).amplitude
+                     for L, ref in zip(self._mode_layers, self._mode_refs)]
+            parts = [mean_r, mean_r_dot] + modes + tail
+        return np.clip(np.concatenate(parts, axis=-1), -OBS_CLIP, OBS_CLIP).astype(np.float32)
+
+    # -- reset and step ---------------------------------------------------------------
+    def seed(self, index: np.ndarray, seeds) -> None:
+        for i, s in zip(index, seeds):
+            self.rngs[i] = seeding.np_random(s)[0]
+
+    def reset(self, index: np.ndarray) -> None:
+        """Members ``index`` start again at the equilibrium, displaced by a fresh draw from
+        their own RNG, at phase 0 with the forcing off until the first action."""
+        index = np.asarray(index, dtype=np.int64)
+        if len(index) == 0:
+            return
+        p = self.config.perturbation
+        fresh = [self.kernel.initial_state(1, perturbation=p, rng=self.rngs[i], positions=self.equilibrium)
+                 for i in index]
+        st = self.state
+        for name in ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref"):
+            getattr(st, name)[index] = np.concatenate([getattr(s, name) for s in fresh])
+        self.a[index] = 0.0
+        self.f[index] = 0.0
+        self.elapsed[index] = 0
+        self.task.reset(self.batch, index, st)
+
+    def map_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
+        """Check actions (B, 2), clip them to [-1, 1] and map them linearly to a′ and f′."""
+        u = np.asarray(actions, dtype=float)
+        if u.shape != (self.batch, 2):
+            want = "(2,)" if self.batch == 1 else f"({self.batch}, 2)"
+            raise ValueError(f"action has shape {np.shape(actions)}; expected {want} (a′ and f′ in [-1, 1])")
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"action {np.asarray(actions).tolist()} is not finite; give numbers in [-1, 1]")
+        u = np.clip(u, -1.0, 1.0)
+        (a_lo, a_hi), (f_lo, f_hi) = self.config.a_range, self.config.f_range
+        return a_lo + 0.5 * (u[:, 0] + 1.0) * (a_hi - a_lo), f_lo + 0.5 * (u[:, 1] + 1.0) * (f_hi - f_lo)
+
+    def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Hold the actions for one control interval in ONE kernel call; returns the
+        observations, rewards, terminations (blow-ups) and the info arrays of all B."""
+        a, f = self.map_actions(actions)
+        was_alive = self.state.alive
+        roll = self.kernel.advance(self.state, self.config.n_substeps, a, f)
+        self.state, self.a, self.f = roll.state, a, f
+        self.elapsed += 1
+        score, info = self.task.evaluate(roll.record["positions"], roll.record["phase"])
+        blew_up = was_alive & ~self.state.alive
+        score = np.where(self.state.alive, score, 0.0)
+        a_max = self.config.a_range[1]
+        control = self.config.control_cost * (a / a_max) ** 2 if a_max > 0 else np.zeros_like(a)
+        penalty = np.where(blew_up, self.config.instability_penalty, 0.0)
+        reward = score - control - penalty
+        alive = self.state.alive
+        instability = np.full(self.batch, "", dtype=object)
+        if not alive.all():  # the reasons are strings: build them only when needed
+            instability[~alive] = [r for r, ok in zip(self.state.reasons(), alive) if not ok]
+        info.update({
+            self.task.score_name: score,
+            "reward_task": score,
+            "reward_control": -control,
+            "reward_instability": -penalty,
+            "a": a,
+            "f": f,
+            "time": self.state.time,
+            "instability": instability,
+        })
+        return self.observe(), reward, ~alive, info
+
+    def frame(self, i: int = 0) -> np.ndarray:
+        """An RGB frame (uint8 H×W×3) of member ``i``: masses, springs by strain, phase dial."""
+        from ..render.network_plot import network_rgb
+
+        st = self.state
+        return network_rgb(st.positions[i], self.network, phase=float(st.phase[i]), a=float(self.a[i]),
+                           size=self.config.render_size)

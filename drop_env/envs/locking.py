@@ -1,0 +1,57 @@
+"""``drop_env/DropLocking-v0``: make the vibrated drop respond at f_p / q."""
+from __future__ import annotations
+
+from . import _docs
+from .base import DropEnv, DropVectorEnv
+from .locking_task import LockingTask
+
+_DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the forcing.
+
+    ## Description
+
+    The spring-mass network of Jha et al. shows responses at f_p, f_p/2, f_p/4, f_p/8
+    and quasi-periodic ones depending on a′ and f′ (its Arnold tongues). The agent chooses
+    a′ and f′ every control interval and is rewarded when the outer ring repeats every
+    q = ``target_ratio`` forcing periods and not sooner.
+""" + _docs.ACTION + _docs.OBSERVATION + """
+    ## Reward
+
+    The signal is the radius of every mass of ring ``layer`` (default the outermost),
+    x(t) ∈ R^n. The core keeps a ring buffer of its stroboscopic samples x_k, one at each
+    pass of the forcing phase through 0 (interpolated between recorded samples), the last
+    K = ``lock_periods`` of them. With the samples x(t) of the last control interval:
+
+        e_j² = mean over pairs (k, k+j) in the window of mean_i (x_{k+j,i} − x_{k,i})²
+        s²   = mean_t mean_i (x_i(t) − x̄_i)²,  x̄ = mean of the window's strobes
+        m_j  = exp(−e_j² / (lock_tolerance² (s² + response_floor²)))
+        g    = s² / (s² + response_floor²)
+        score_q = g · m_q · Π_{p prime, p | q} (1 − m_{q/p})
+        reward = score_q − control_cost · (a′ / a_max)²   (− instability_penalty on a blow-up)
+
+    score_q is near 1 exactly when x_{k+q} ≈ x_k while x_{k+d} differs for the divisors
+    d < q (checking the maximal ones q/p suffices); a lag without a pair in the window
+    has m_j = 0, so the reward is 0 for the first q forcing periods. ``info`` holds
+    ``lock_score`` (= ``reward_task``), ``reward_control``, ``reward_instability``,
+    ``measured_ratio`` (smallest lag j with m_j >= 1/2, 0 when none), ``lock_scores``
+    (score_q for q = 1, 2, 4, 8 below K), ``oscillation`` (s), ``strobes`` (in the window),
+    ``a``, ``f``, ``time``, ``instability``.
+
+    Task keywords: ``target_ratio`` (default 2, see docs/ENVIRONMENTS.md),
+    ``lock_periods=16``, ``lock_tolerance=0.1``, ``response_floor=0.01``, ``layer=-1``.
+""" + _docs.EPISODE_END + _docs.ARGUMENTS + """
+    ## Version history
+
+    - v0: first version.
+"""
+
+
+class DropLockingEnv(DropEnv):
+    task_class = LockingTask
+
+
+class DropLockingVectorEnv(DropVectorEnv):
+    task_class = LockingTask
+
+
+DropLockingEnv.__doc__ = _DOC
+DropLockingVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__

@@ -1,0 +1,137 @@
+"""The locking task: reward a response that repeats every q forcing periods, and not sooner.
+
+The signal is the radius of every mass of one ring, x(t) ∈ R^n. Its stroboscopic samples
+x_k (one per forcing period, :mod:`drop_env.envs.strobe`) over the last K periods define
+
+    e_j² = mean over pairs (k, k+j) in the window of mean_i (x_{k+j,i} − x_{k,i})²
+    s²   = mean over the interval's samples t and masses i of (x_i(t) − x̄_i)²,
+           x̄ the mean of the window's strobes: the size of the oscillation
+    m_j  = exp(−e_j² / (tol² (s² + floor²)))        match at lag j, in (0, 1]
+    g    = s² / (s² + floor²)                        response gate: no oscillation, no lock
+    score_q = g · m_q · Π_{p prime, p | q} (1 − m_{q/p})
+
+so score_q is near 1 exactly when x_{k+q} ≈ x_k while x_{k+q/p} differs for every maximal
+proper divisor q/p (a response with a period d dividing q/p repeats at q/p too, so these
+are all the divisors that need checking). A lag without a pair in the window has m_j = 0.
+The measured ratio is the smallest lag j with m_j >= 1/2 (0: none, no locking seen).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.observables import radii
+from ..network.network import Network
+from .strobe import StrobeBuffer
+
+CANDIDATE_RATIOS = (1, 2, 4, 8)
+
+
+def _prime_factors(q: int) -> list[int]:
+    out, p = [], 2
+    while p * p <= q:
+        if q % p == 0:
+            out.append(p)
+            while q % p == 0:
+                q //= p
+        p += 1
+    return out + ([q] if q > 1 else [])
+
+
+@dataclass(frozen=True)
+class LockingTask:
+    """Make the drop respond at f_p / q.
+
+    Args:
+        target_ratio: q, the number of forcing periods after which the response repeats
+            (the paper finds 1, 2, 4 and 8).
+        lock_periods: K, the forcing periods the reward looks back over (> q).
+        lock_tolerance: tol, how close strobes must be, as a fraction of the oscillation size.
+        response_floor: floor, an oscillation (rms, rest lengths) well below it earns nothing.
+        layer: the ring whose mass radii are the signal (1 = innermost, -1 = outermost).
+    """
+
+    target_ratio: int = 2
+    lock_periods: int = 16
+    lock_tolerance: float = 0.1
+    response_floor: float = 0.01
+    layer: int = -1
+
+    def __post_init__(self):
+        if not (isinstance(self.target_ratio, int) and not isinstance(self.target_ratio, bool) and self.target_ratio >= 1):
+            raise ValueError(f"target_ratio={self.target_ratio!r} must be an integer >= 1, e.g. 2 (one of {CANDIDATE_RATIOS})")
+        if not (isinstance(self.lock_periods, int) and not isinstance(self.lock_periods, bool)
+                and self.lock_periods > self.target_ratio):
+            raise ValueError(f"lock_periods={self.lock_periods!r} must be an integer > target_ratio={self.target_ratio}, "
+                             "e.g. 16, so that the window holds a pair of strobes q periods apart")
+        for name in ("lock_tolerance", "response_floor"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name}={v!r} must be a positive number (default {getattr(LockingTask, name)})")
+        if not isinstance(self.layer, int) or isinstance(self.layer, bool) or self.layer == 0:
+            raise ValueError(f"layer={self.layer!r} must be a ring index (1 = innermost, -1 = outermost), not 0 (the centre)")
+
+    def bind(self, network: Network, equilibrium: np.ndarray, *, max_strobes_per_step: int) -> "_LockingRun":
+        ring = self.layer if self.layer > 0 else len(network.layers) + self.layer
+        if not 1 <= ring < len(network.layers):
+            raise ValueError(f"layer={self.layer} is not a ring of layers={network.layers}")
+        if max_strobes_per_step > self.lock_periods:
+            raise ValueError(f"a control interval can hold {max_strobes_per_step} forcing periods, more than "
+                             f"lock_periods={self.lock_periods}; raise lock_periods or shorten control_interval")
+        return _LockingRun(self, network.layer_slices[ring])
+
+
+class _LockingRun:
+    """The task bound to a network: the strobe buffers of B members and their scores."""
+
+    score_name = "lock_score"
+
+    def __init__(self, task: LockingTask, ring: slice):
+        self.task, self.ring = task, ring
+        self.buffer: StrobeBuffer | None = None
+        self.ratios = tuple(q for q in CANDIDATE_RATIOS if q < task.lock_periods)
+        if task.target_ratio not in self.ratios:
+            self.ratios = tuple(sorted(self.ratios + (task.target_ratio,)))
+
+    def reset(self, batch: int, index: np.ndarray, state) -> None:
+        width = self.ring.stop - self.ring.start
+        if self.buffer is None or len(self.buffer.count) != batch:
+            self.buffer = StrobeBuffer(batch, self.task.lock_periods, width)
+        self.buffer.reset(index, state.phase[index], radii(state.positions[index, self.ring]))
+
+    def evaluate(self, samples: np.ndarray, phases: np.ndarray) -> tuple[np.ndarray, dict]:
+        t = self.task
+        x = radii(samples[:, :, self.ring])  # (B, T, n)
+        self.buffer.push(phases, x)
+        X, valid = self.buffer.chronological()
+        n_strobes = valid.sum(axis=1)
+        centre = np.sum(X * valid[..., None], axis=1) / np.maximum(n_strobes, 1)[:, None]
+        s2 = np.mean((x - centre[:, None]) ** 2, axis=(1, 2))
+        s2 = np.where(n_strobes > 0, s2, 0.0)
+        scale2 = t.lock_tolerance**2 * (s2 + t.response_floor**2)
+        K = t.lock_periods
+        match = np.zeros((len(X), K))  # match[:, j] for lag j; column 0 unused
+        for j in range(1, K):
+            pairs = valid[:, :-j]
+            n_pairs = pairs.sum(axis=1)
+            e2 = np.sum(np.mean((X[:, j:] - X[:, :-j]) ** 2, axis=-1) * pairs, axis=1) / np.maximum(n_pairs, 1)
+            match[:, j] = np.where(n_pairs > 0, np.exp(-e2 / scale2), 0.0)
+        gate = s2 / (s2 + t.response_floor**2)
+        scores = np.stack([self._score(match, q) for q in self.ratios], axis=-1) * gate[:, None]
+        locked = match[:, 1:] >= 0.5
+        info = {
+            "measured_ratio": np.where(locked.any(axis=1), np.argmax(locked, axis=1) + 1, 0),
+            "lock_scores": scores,
+            "oscillation": np.sqrt(s2),
+            "strobes": n_strobes,
+        }
+        return scores[:, self.ratios.index(t.target_ratio)], info
+
+    @staticmethod
+    def _score(match: np.ndarray, q: int) -> np.ndarray:
+        score = match[:, q].copy()
+        for p in _prime_factors(q):
+            score *= 1.0 - match[:, q // p]
+        return score

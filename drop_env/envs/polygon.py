@@ -1,0 +1,50 @@
+"""``drop_env/DropPolygon-v0``: hold the vibrated drop in a polygon of n lobes."""
+from __future__ import annotations
+
+from . import _docs
+from .base import DropEnv, DropVectorEnv
+from .polygon_task import PolygonTask
+
+_DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` lobes.
+
+    ## Description
+
+    The spring-mass network of Jha et al. (a centre mass and rings of 8, 16 and 24
+    masses, neo-Hookean springs, cubic damping) is forced radially with a′ sin φ. The
+    agent chooses a′ and f′ every control interval and is rewarded for the share of the
+    outer ring's deformation that lies in lobe count n = ``target_lobes``.
+""" + _docs.ACTION + _docs.OBSERVATION + """
+    ## Reward
+
+    Over the T samples of the last control interval (every ``sample_every`` substeps),
+    with A_k(t) the lobe-k amplitude of the ring's radial deviation from the equilibrium
+    radii (ring ``layer``, default the outermost):
+
+        share = Σ_t A_n(t)² / (Σ_t Σ_k A_k(t)² + T · deform_floor²)
+        reward = share − control_cost · (a′ / a_max)²    (− instability_penalty on a blow-up)
+
+    so reward ∈ [−cost, 1]; ``deform_floor`` (0.01 rest lengths) keeps a round drop
+    from earning the share of its noise. ``info`` holds ``polygon_share`` (= ``reward_task``),
+    ``reward_control``, ``reward_instability``, ``dominant_lobes`` (argmax_k Σ_t A_k²),
+    ``lobe_shares`` (all k), ``deformation`` (rms Σ_k A_k, rest lengths), ``a``, ``f``,
+    ``time``, ``instability``.
+
+    Task keywords: ``target_lobes`` (default 4, see docs/ENVIRONMENTS.md for why),
+    ``layer=-1``, ``deform_floor=0.01``.
+""" + _docs.EPISODE_END + _docs.ARGUMENTS + """
+    ## Version history
+
+    - v0: first version.
+"""
+
+
+class DropPolygonEnv(DropEnv):
+    task_class = PolygonTask
+
+
+class DropPolygonVectorEnv(DropVectorEnv):
+    task_class = PolygonTask
+
+
+DropPolygonEnv.__doc__ = _DOC
+DropPolygonVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__

@@ -1,0 +1,70 @@
+"""The polygon task: reward the share of a ring's deformation in a target lobe count."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.observables import polygon_modes, radii
+from ..network.network import Network
+
+
+@dataclass(frozen=True)
+class PolygonTask:
+    """Hold the drop in an n-lobed polygon.
+
+    Args:
+        target_lobes: the lobe count n to reward, 1 .. (masses in the ring) // 2.
+        layer: the ring whose shape counts (1 = innermost ring, -1 = outermost).
+        deform_floor: a deformation (rms radial deviation from equilibrium, in rest
+            lengths) well below this earns nothing, so a round drop is not rewarded for
+            the share of its numerical noise.
+    """
+
+    target_lobes: int = 4
+    layer: int = -1
+    deform_floor: float = 0.01
+
+    def __post_init__(self):
+        if not (isinstance(self.target_lobes, int) and not isinstance(self.target_lobes, bool) and self.target_lobes >= 1):
+            raise ValueError(f"target_lobes={self.target_lobes!r} must be an integer >= 1, e.g. 4")
+        if not isinstance(self.layer, int) or isinstance(self.layer, bool) or self.layer == 0:
+            raise ValueError(f"layer={self.layer!r} must be a ring index (1 = innermost, -1 = outermost), not 0 (the centre)")
+        if not (np.isfinite(self.deform_floor) and self.deform_floor > 0):
+            raise ValueError(f"deform_floor={self.deform_floor!r} must be a positive number, e.g. 0.01")
+
+    def bind(self, network: Network, equilibrium: np.ndarray) -> "_PolygonRun":
+        ring = self.layer if self.layer > 0 else len(network.layers) + self.layer
+        if not 1 <= ring < len(network.layers):
+            raise ValueError(f"layer={self.layer} is not a ring of layers={network.layers}")
+        n_lobes = network.layers[ring] // 2
+        if self.target_lobes > n_lobes:
+            raise ValueError(f"target_lobes={self.target_lobes} exceeds {n_lobes}, the most lobes ring {ring} "
+                             f"({network.layers[ring]} masses) can show")
+        return _PolygonRun(self, network, ring, radii(equilibrium)[network.layer_slices[ring]])
+
+
+class _PolygonRun:
+    """The task bound to a network: evaluates a control interval for all B members."""
+
+    score_name = "polygon_share"
+
+    def __init__(self, task: PolygonTask, network: Network, ring: int, reference: np.ndarray):
+        self.task, self.network, self.ring, self.reference = task, network, ring, reference
+
+    def reset(self, batch: int, index: np.ndarray, state) -> None:
+        """Nothing is carried over between intervals."""
+
+    def evaluate(self, samples: np.ndarray, phases: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Share of lobe n in the deformation power of the T samples (B, T, N, 2) of the
+        last interval: Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
+        amp = polygon_modes(samples, self.network, self.ring, reference=self.reference).amplitude
+        power = np.sum(amp**2, axis=1)  # (B, K): over the interval's samples
+        T = samples.shape[1]
+        shares = power / (power.sum(axis=-1, keepdims=True) + T * self.task.deform_floor**2)
+        info = {
+            "dominant_lobes": np.argmax(power, axis=-1) + 1,
+            "lobe_shares": shares,
+            "deformation": np.sqrt(power.sum(axis=-1) / T),
+        }
+        return shares[:, self.task.target_lobes - 1], info
