@@ -146,8 +146,10 @@ class DropVectorEnv(VectorEnv):
     def network(self):
         return self.core.network
 
-    def reset(self, *, seed=None, options: dict | None = None):
-        super().reset(seed=seed)
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        """Reset all members (or those of ``options["reset_mask"]``); ``seed`` is an int s
+        (member i gets s + i, as in Gymnasium's sync vector env) or a list, one per member."""
+        super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
         n = self.num_envs
         mask = np.ones(n, bool) if not options or "reset_mask" not in options else np.asarray(options["reset_mask"], bool)
         if mask.shape != (n,):

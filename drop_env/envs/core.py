@@ -124,7 +124,8 @@ class DropCore:
         roll = self.kernel.advance(self.state, self.config.n_substeps, a, f)
         self.state, self.a, self.f = roll.state, a, f
         self.elapsed += 1
-        score, info = self.task.evaluate(roll.record["positions"], roll.record["phase"])
+        periods = f * self.config.n_substeps * self.config.dt
+        score, info = self.task.evaluate(roll.record["positions"], roll.record["phase"], periods)
         blew_up = was_alive & ~self.state.alive
         score = np.where(self.state.alive, score, 0.0)
         a_max = self.config.a_range[1]

@@ -22,7 +22,9 @@ _DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the f
     K = ``lock_periods`` of them. With the samples x(t) of the last control interval:
 
         e_j² = mean over pairs (k, k+j) in the window of mean_i (x_{k+j,i} − x_{k,i})²
-        s²   = mean_t mean_i (x_i(t) − x̄_i)²,  x̄ = mean of the window's strobes
+        s²   = mean_t mean_i (x_i(t) − x̄_i)² over the interval's samples t, x̄ the mean
+               of the window's strobes, averaged over the intervals of about the last K
+               periods (a running mean, then exponential with horizon K / (f′ interval))
         m_j  = exp(−e_j² / (lock_tolerance² (s² + response_floor²)))
         g    = s² / (s² + response_floor²)
         score_q = g · m_q · Π_{p prime, p | q} (1 − m_{q/p})

@@ -4,8 +4,10 @@ The signal is the radius of every mass of one ring, x(t) ∈ R^n. Its stroboscop
 x_k (one per forcing period, :mod:`drop_env.envs.strobe`) over the last K periods define
 
     e_j² = mean over pairs (k, k+j) in the window of mean_i (x_{k+j,i} − x_{k,i})²
-    s²   = mean over the interval's samples t and masses i of (x_i(t) − x̄_i)²,
-           x̄ the mean of the window's strobes: the size of the oscillation
+    s²   = running mean over about the last K periods of the control intervals' values
+           of mean_t mean_i (x_i(t) − x̄_i)², x̄ the mean of the window's strobes and t
+           the recorded samples of the interval: the size of the oscillation (one
+           interval may hold less than a period, so it is averaged)
     m_j  = exp(−e_j² / (tol² (s² + floor²)))        match at lag j, in (0, 1]
     g    = s² / (s² + floor²)                        response gate: no oscillation, no lock
     score_q = g · m_q · Π_{p prime, p | q} (1 − m_{q/p})
@@ -91,6 +93,7 @@ class _LockingRun:
     def __init__(self, task: LockingTask, ring: slice):
         self.task, self.ring = task, ring
         self.buffer: StrobeBuffer | None = None
+        self.s2 = self.n_eval = None
         self.ratios = tuple(q for q in CANDIDATE_RATIOS if q < task.lock_periods)
         if task.target_ratio not in self.ratios:
             self.ratios = tuple(sorted(self.ratios + (task.target_ratio,)))
@@ -99,17 +102,25 @@ class _LockingRun:
         width = self.ring.stop - self.ring.start
         if self.buffer is None or len(self.buffer.count) != batch:
             self.buffer = StrobeBuffer(batch, self.task.lock_periods, width)
+            self.s2, self.n_eval = np.zeros(batch), np.zeros(batch, np.int64)
+        self.s2[index], self.n_eval[index] = 0.0, 0
         self.buffer.reset(index, state.phase[index], radii(state.positions[index, self.ring]))
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray) -> tuple[np.ndarray, dict]:
+    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Score the interval's samples (B, T, N, 2) and phases (B, T); ``periods`` (B,)
+        is how many forcing periods the interval lasted (f′ times its length)."""
         t = self.task
         x = radii(samples[:, :, self.ring])  # (B, T, n)
         self.buffer.push(phases, x)
         X, valid = self.buffer.chronological()
         n_strobes = valid.sum(axis=1)
         centre = np.sum(X * valid[..., None], axis=1) / np.maximum(n_strobes, 1)[:, None]
-        s2 = np.mean((x - centre[:, None]) ** 2, axis=(1, 2))
-        s2 = np.where(n_strobes > 0, s2, 0.0)
+        s2_now = np.where(n_strobes > 0, np.mean((x - centre[:, None]) ** 2, axis=(1, 2)), 0.0)
+        # a running mean at first, then an exponential one over ~K forcing periods of intervals
+        self.n_eval += 1
+        horizon = np.maximum(1.0, t.lock_periods / np.maximum(periods, 1e-12))
+        self.s2 += (s2_now - self.s2) / np.minimum(self.n_eval, horizon)
+        s2 = self.s2
         scale2 = t.lock_tolerance**2 * (s2 + t.response_floor**2)
         K = t.lock_periods
         match = np.zeros((len(X), K))  # match[:, j] for lag j; column 0 unused

@@ -55,7 +55,7 @@ class _PolygonRun:
     def reset(self, batch: int, index: np.ndarray, state) -> None:
         """Nothing is carried over between intervals."""
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray) -> tuple[np.ndarray, dict]:
+    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> tuple[np.ndarray, dict]:
         """Share of lobe n in the deformation power of the T samples (B, T, N, 2) of the
         last interval: Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
         amp = polygon_modes(samples, self.network, self.ring, reference=self.reference).amplitude
