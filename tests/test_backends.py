@@ -1,0 +1,146 @@
+"""The kernels: numba agrees with the numpy reference, batch members are independent, a
+run can be cut into calls anywhere, and the forcing phase carries across calls."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drop_env import Scene, build_kernel
+from drop_env.physics.forces import DAMPING_LAWS
+from drop_env.physics.tableaus import TABLEAUS
+
+ALL_RECORDS = ("positions", "velocities", "energy", "phase")
+STATE_FIELDS = ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref")
+
+
+def _batch_params(batch, seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(0.0, 10.0, batch), rng.uniform(0.2, 4.0, batch)
+
+
+def _assert_rollouts_close(r1, r2, tol):
+    for name in STATE_FIELDS:
+        a, b = getattr(r1.state, name), getattr(r2.state, name)
+        assert np.abs(a - b).max() <= tol, name
+    assert r1.record.keys() == r2.record.keys()
+    for name in r1.record:
+        assert np.abs(r1.record[name] - r2.record[name]).max() <= tol * max(1.0, np.abs(r1.record[name]).max()), name
+    assert np.array_equal(r1.sample_steps, r2.sample_steps)
+
+
+@pytest.mark.parametrize("forcing", [True, False])
+@pytest.mark.parametrize("damping", DAMPING_LAWS)
+def test_numba_agrees_with_numpy_reference(damping, forcing):
+    # One algorithm, two implementations: the same scene, batch and parameters give the
+    # same states and records to 1e-12 (a batch of members with different a′ and f′).
+    sc = Scene(damping=damping, forcing=forcing, record=ALL_RECORDS, record_every=10)
+    a, f = _batch_params(3, 20)
+    runs = []
+    for backend in ("numpy", "numba"):
+        k = build_kernel(sc, backend=backend)
+        st = k.initial_state(3, perturbation=0.05, rng=21)
+        runs.append(k.advance(st, 300, a, f))
+    assert np.all(runs[0].state.status == 0)
+    _assert_rollouts_close(*runs, 1e-12)
+
+
+@pytest.mark.parametrize("integrator", sorted(set(TABLEAUS) - {"rk4"}))
+def test_numba_agrees_with_numpy_reference_for_every_tableau(integrator):
+    # The tableau is data: both kernels read the same one and agree for each.
+    sc = Scene(damping="relative", integrator=integrator, record=("positions", "energy"), record_every=20)
+    a, f = _batch_params(2, 22)
+    runs = [build_kernel(sc, backend=be).advance(build_kernel(sc, backend=be).initial_state(2, perturbation=0.05, rng=23), 200, a, f)
+            for be in ("numpy", "numba")]
+    _assert_rollouts_close(*runs, 1e-12)
+
+
+def test_batch_members_are_independent_runs():
+    # B networks in one call equal B single runs, bit for bit: no member's arithmetic
+    # depends on another's (B = 35 spans two parallel chunks of the numba kernel, and
+    # member 7 blows up without disturbing the others).
+    sc = Scene(damping="relative", record=("positions", "energy", "phase"), record_every=10)
+    k = build_kernel(sc)
+    B = 35
+    a, f = _batch_params(B, 24)
+    a[7] = 1e6
+    st = k.initial_state(B, perturbation=0.05, rng=25)
+    together = k.advance(st, 400, a, f)
+    assert together.state.status[7] != 0 and np.sum(together.state.status != 0) == 1
+    for m in range(B):
+        alone = k.advance(st.select(m), 400, a[m], f[m])
+        for name in STATE_FIELDS:
+            assert np.array_equal(getattr(alone.state, name)[0], getattr(together.state, name)[m]), (m, name)
+        for name in sc.record:
+            assert np.array_equal(alone.record[name][0], together.record[name][m]), (m, name)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_cutting_a_run_into_calls_changes_nothing(backend):
+    # Advancing n then m substeps equals n + m at once, bit for bit, records included
+    # (member 1 blows up in the first part and stays frozen through the second).
+    sc = Scene(dt=0.05, damping="axial", record=ALL_RECORDS, record_every=5)
+    k = build_kernel(sc, backend=backend)
+    st = k.initial_state(3, perturbation=0.05, rng=26)
+    a, f = np.array([4.8, 100.0, 2.0]), np.array([1.38, 1.0, 3.0])
+    whole = k.advance(st, 150, a, f)
+    first = k.advance(st, 60, a, f)
+    second = k.advance(first.state, 90, a, f)
+    assert whole.state.status[1] != 0 and 0 < whole.state.fail_step[1] <= 60
+    for name in STATE_FIELDS:
+        assert np.array_equal(getattr(whole.state, name), getattr(second.state, name)), name
+    for name in ("positions", "velocities", "phase"):
+        joined = np.concatenate([first.record[name], second.record[name]], axis=1)
+        assert np.array_equal(whole.record[name], joined), name
+    # Energy and sample steps of the member stopped before the cut differ after it (known
+    # engine bugs, asserted in test_hard_cases.py::test_frozen_member_*); the running
+    # members' must match bit for bit.
+    running = [0, 2]
+    joined = np.concatenate([first.record["energy"], second.record["energy"]], axis=1)
+    assert np.array_equal(whole.record["energy"][running], joined[running])
+    joined = np.concatenate([first.sample_steps, second.sample_steps], axis=1)
+    assert np.array_equal(whole.sample_steps[running], joined[running])
+
+
+def test_forcing_phase_is_continuous_when_f_changes():
+    # φ integrates 2π f′: with f′ changed between calls the phase goes on from where it
+    # was, every substep adds 2π f′ h, and the force a′ sin φ never jumps.
+    h = 1e-3
+    k = build_kernel(Scene(dt=h, record=("phase",)))
+    st = k.initial_state(1)
+    f1, f2, a = 1.38, 3.7, 4.8
+    one = k.advance(st, 1234, a, f1)
+    np.testing.assert_allclose(one.state.phase, np.mod(2 * np.pi * f1 * 1234 * h, 2 * np.pi), rtol=0, atol=1e-11)
+    two = k.advance(one.state, 1000, a, f2)
+    phase = np.concatenate([[0.0], one.record["phase"][0], two.record["phase"][0]])
+    step = np.mod(np.diff(phase), 2 * np.pi)
+    expected = np.where(np.arange(len(step)) < 1234, 2 * np.pi * f1 * h, 2 * np.pi * f2 * h)
+    np.testing.assert_allclose(step, expected, rtol=0, atol=1e-11)
+    force = a * np.sin(phase)
+    assert np.abs(np.diff(force)).max() <= a * 2 * np.pi * max(f1, f2) * h * (1 + 1e-9)
+    assert np.all((phase >= 0) & (phase < 2 * np.pi))  # phase kept in [0, 2π)
+
+
+def test_same_seed_same_rollout_and_input_state_untouched():
+    # Reproducibility: the same seed gives the same start and the same rollout; another
+    # seed a different one; advance() returns a new state and leaves its input alone.
+    k = build_kernel(Scene(record=("positions",), record_every=50))
+    s1, s2, s3 = (k.initial_state(2, perturbation=0.02, rng=seed) for seed in (7, 7, 8))
+    assert np.array_equal(s1.positions, s2.positions) and not np.array_equal(s1.positions, s3.positions)
+    before = s1.copy()
+    r1, r2 = k.advance(s1, 200, 4.8, 1.38), k.advance(s2, 200, 4.8, 1.38)
+    assert np.array_equal(r1.record["positions"], r2.record["positions"])
+    for name in STATE_FIELDS:
+        assert np.array_equal(getattr(s1, name), getattr(before, name)), name
+    assert np.array_equal(r1.state.step, [200, 200]) and np.allclose(r1.state.time, 0.2)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_only_what_the_scene_asks_for_is_recorded(backend):
+    # Modelling only what it needs: no record asked, none returned; one asked, one given.
+    k = build_kernel(Scene(), backend=backend)
+    roll = k.advance(k.initial_state(2), 7, 1.0, 1.0)
+    assert roll.record == {} and roll.sample_steps is None
+    k = build_kernel(Scene(record=("energy",), record_every=5), backend=backend)
+    roll = k.advance(k.initial_state(2), 20, 1.0, 1.0)
+    assert set(roll.record) == {"energy"} and roll.record["energy"].shape == (2, 4)
+    assert np.array_equal(roll.sample_steps, [[5, 10, 15, 20]] * 2)
