@@ -1,0 +1,123 @@
+"""Run forcing points (the paper's cases) on one scene as one batch, and read each run:
+locking class, symmetry, inverted polygons, dominant oscillating lobe count."""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..physics import build_kernel
+from ..scene import Scene
+from .locking import Locking, LockingParams, classify_locking
+from .observables import radii
+from .paper_cases import PaperCase
+from .regime_map import outer_mass
+from .shapes import InvertedPolygons, Symmetry, inverted_polygons, symmetry_of_run
+from .switch_on import settle
+
+
+@dataclass(frozen=True)
+class CaseRun:
+    """How the cases are run.
+
+    Args:
+        transient: time discarded before the analysis window.
+        window: time analysed (and recorded).
+        sample_every: time between recorded samples.
+        perturbation: std of the symmetry-breaking start displacement per coordinate.
+        seed: its seed.
+        f_scale: the model's f is f_scale × the paper's f′ (1: f′ is cyclic; 1/(2π):
+            the paper's f′ is an angular frequency).
+        axis_tolerance: quadrant rule of :mod:`drop_env.analysis.shapes` (radians).
+        ramp: time over which a′ rises from 0 at the start (0: at once, as in the paper;
+            see :mod:`drop_env.analysis.switch_on`), part of the transient.
+    """
+
+    transient: float = 150.0
+    window: float = 150.0
+    sample_every: float = 0.01
+    perturbation: float = 0.01
+    seed: int = 0
+    f_scale: float = 1.0
+    axis_tolerance: float = 0.05
+    ramp: float = 0.0
+
+    def __post_init__(self):
+        for name in ("window", "sample_every", "f_scale"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name}={getattr(self, name)!r} must be a positive number")
+        if not (np.isfinite(self.transient) and self.transient >= 0):
+            raise ValueError(f"transient={self.transient!r} must be a time >= 0")
+        if not (np.isfinite(self.perturbation) and self.perturbation >= 0):
+            raise ValueError(f"perturbation={self.perturbation!r} must be >= 0")
+        if not (0.0 <= self.ramp <= self.transient):
+            raise ValueError(f"ramp={self.ramp!r} must lie in [0, transient={self.transient}]")
+
+
+@dataclass(frozen=True, eq=False)
+class CaseResult:
+    """One case read on one scene. ``positions`` (T, N, 2) and ``phase`` (T,) of the
+    window are kept for figures; ``outer_radius`` is the series the locking is read on."""
+
+    case: PaperCase
+    f_model: float
+    status: str
+    locking: Locking | None
+    symmetry: Symmetry | None
+    inverted: InvertedPolygons | None
+    lobes: int
+    amplitude: float
+    positions: np.ndarray
+    phase: np.ndarray
+    times: np.ndarray
+
+    @property
+    def outer_radius(self) -> np.ndarray:
+        return radii(self.positions[:, self.mass])
+
+    mass: int = 0
+
+    @property
+    def agrees(self) -> bool:
+        """Whether the locking class is the one the paper reports."""
+        return self.locking is not None and self.locking.kind == self.case.ratio
+
+
+def run_cases(scene: Scene, cases, run: CaseRun = CaseRun(), *, backend: str = "numba",
+              params: LockingParams = LockingParams()) -> list[CaseResult]:
+    """Run every case of ``cases`` on ``scene`` as one batch and read it."""
+    cases = tuple(cases)
+    if not cases or not all(isinstance(c, PaperCase) for c in cases):
+        raise ValueError("cases must be a non-empty sequence of PaperCase (see drop_env.analysis.paper_cases)")
+    every = max(1, int(round(run.sample_every / scene.dt)))
+    k_free = build_kernel(replace(scene, record=(), record_every=1), backend=backend)
+    k_rec = build_kernel(replace(scene, record=("positions", "phase"), record_every=every), backend=backend)
+    net = k_free.network
+    a = np.array([c.a for c in cases])
+    f = np.array([c.f for c in cases]) * run.f_scale
+    st = k_free.initial_state(batch=len(cases), perturbation=run.perturbation, rng=run.seed)
+    st = settle(k_free, st, a, f, run.transient, run.ramp)
+    n = int(round(run.window / scene.dt)) // every * every
+    roll = k_rec.advance(st, n, a, f)
+    pos, ph = roll.record["positions"], roll.record["phase"]
+    times = roll.sample_steps * scene.dt
+    mass = outer_mass(net)
+    sample_dt = every * scene.dt
+    out = []
+    outer = len(net.layers) - 1
+    for b, c in enumerate(cases):
+        status = roll.state.reasons()[b]
+        x = radii(pos[b, :, mass])
+        if status != "ok":
+            out.append(CaseResult(c, float(f[b]), status, None, None, None, 0, float(x.std()),
+                                  pos[b], ph[b], times[b], mass))
+            continue
+        lk = classify_locking(x, sample_dt, float(f[b]), t0=float(times[b, 0]), params=params)
+        sym = symmetry_of_run(pos[b], axis_tolerance=run.axis_tolerance)
+        # inverted polygons within one motion period (q forcing periods; one when unlocked)
+        q = lk.q or 1
+        span = min(pos.shape[1], int(round(q / f[b] / sample_dt)) + 1)
+        inv = inverted_polygons(pos[b, -span:], net, outer)
+        out.append(CaseResult(c, float(f[b]), status, lk, sym, inv, inv.lobes, float(x.std()),
+                              pos[b], ph[b], times[b], mass))
+    return out
