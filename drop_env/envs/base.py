@@ -174,7 +174,7 @@ class DropVectorEnv(VectorEnv):
             index = np.nonzero(done)[0]
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in index:
-                final_obs[i] = obs[i]
+                final_obs[i] = obs[i].copy()  # obs[i] is overwritten by the reset below
             info = {**info, "final_obs": final_obs, "_final_obs": done,
                     "final_info": dict(info), "_final_info": done}
             self.core.reset(index)

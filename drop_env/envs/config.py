@@ -98,13 +98,13 @@ class EnvConfig:
     render_size: tuple[int, int] = (400, 400)
 
     def __post_init__(self):
-        # The Scene and the NetworkSpec check their own fields; building them here makes a
-        # bad physical option fail at construction, before any kernel is compiled.
-        self.scene  # noqa: B018
         _number("perturbation", self.perturbation, low=0.0, hint="e.g. 0.01 (rest lengths)")
         _number("control_interval", self.control_interval, low=0.0, low_open=True,
                 hint="simulated time per action, e.g. 0.5")
         _int("sample_every", self.sample_every, low=1, hint="substeps between reward samples, e.g. 10")
+        # The Scene and the NetworkSpec check their own fields; building them here makes a
+        # bad physical option fail at construction, before any kernel is compiled.
+        self.scene  # noqa: B018
         if self.n_substeps % self.sample_every:
             raise ValueError(
                 f"control_interval={self.control_interval} is {self.n_substeps} substeps of dt={self.dt}, "
