@@ -1,12 +1,17 @@
 """The numba CPU kernel: the reference algorithm with the batch as the innermost axis.
 
-Arrays are laid out (N, lanes) so that every per-spring operation runs over a contiguous
-run of batch members and vectorises; the batch is cut into chunks of at most ``CHUNK``
-members, run in parallel (prange), each chunk keeping its whole state in cache for all
-n substeps. One call does all n substeps, so Python is crossed once per call.
+A chunk of L members is held as one array q of shape (4, N, L): x, y, vx, vy of every
+mass, the members contiguous. Every per-spring operation then runs over L contiguous
+members and vectorises; the derivative of q is (vx, vy, ax, ay), so a Runge-Kutta stage
+is one array of the same shape and the tableau combinations are flat loops. The batch is
+cut into chunks run in parallel (prange), each keeping its state in cache for all n
+substeps of a call, so Python is crossed once per call. A single member (L = 1) takes a
+plain loop over springs instead, which avoids setting up a vector loop per spring.
 
-Everything the scene switches off is skipped by branches outside the loops over
-springs and lanes: the damping law, the forcing, each record.
+Spring force on mass i, with d = x_j − x_i, Δ = |d|, δ the rest length and λ = Δ/δ:
+(λ − 1/λ²) d/Δ = (1/δ − δ²/Δ³) d, so one 1/√(d·d) per spring is all the spring needs.
+Everything the scene switches off is skipped by branches outside the loops: the damping
+law, the forcing, each record.
 """
 from __future__ import annotations
 
@@ -19,130 +24,202 @@ from ..kernel import Kernel
 from ..stability import COMPRESSED, ENERGY, NONFINITE, OK
 
 CHUNK = 32
-LAW_CODES = {"none": 0, "axial": 1, "relative": 2, "paper-eq7": 3}
-REC_POS, REC_VEL, REC_ENERGY, REC_PHASE = range(4)
+RECORDS = ("positions", "velocities", "energy", "phase")
 TWO_PI = 2.0 * math.pi
 
+# error_model="numpy": a zero-length spring gives inf/NaN (caught by the check) instead of
+# raising, and it keeps the division branch-free so the loops vectorise.
+_jit = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 
-@njit(cache=True, nogil=True)
-def _forces(px, py, pvx, pvy, ph, amp, ei, ej, rest, fixed_idx, law, b, forcing,
-            ax, ay, tx, ty, check, min_lam, pot):
-    """Accelerations (ax, ay) at one stage; with ``check`` also each lane's smallest
-    stretch and potential energy."""
-    N, L = px.shape
-    for n in range(N):
-        for l in range(L):
-            ax[n, l] = 0.0
-            ay[n, l] = 0.0
-    for e in range(ei.shape[0]):
-        i = ei[e]
-        j = ej[e]
-        r0 = rest[e]
-        for l in range(L):
-            dx = px[j, l] - px[i, l]
-            dy = py[j, l] - py[i, l]
-            inv_d = 1.0 / math.sqrt(dx * dx + dy * dy)
-            dist = (dx * dx + dy * dy) * inv_d
-            lam = dist / r0
-            inv_lam = r0 * inv_d
-            mag = lam - inv_lam * inv_lam
-            if law == 1:
-                dvx = pvx[j, l] - pvx[i, l]
-                dvy = pvy[j, l] - pvy[i, l]
-                rate = (dvx * dx + dvy * dy) * inv_d
-                mag += b * rate * rate * rate
-            elif law == 3:
-                dvx = pvx[j, l] - pvx[i, l]
-                dvy = pvy[j, l] - pvy[i, l]
-                s2 = dvx * dvx + dvy * dvy
-                mag += b * s2 * math.sqrt(s2)
-            fx = mag * dx * inv_d
-            fy = mag * dy * inv_d
-            if law == 2:
-                dvx = pvx[j, l] - pvx[i, l]
-                dvy = pvy[j, l] - pvy[i, l]
-                s2 = dvx * dvx + dvy * dvy
-                fx += b * s2 * dvx
-                fy += b * s2 * dvy
-            tx[l] = fx
-            ty[l] = fy
+
+@njit(inline="always", **_jit)
+def _spring_none(q, i, j, l, ir0, r02, b):
+    """Force (fx, fy) of one spring on its first mass i, with d·d and 1/Δ for the check."""
+    dx = q[0, j, l] - q[0, i, l]
+    dy = q[1, j, l] - q[1, i, l]
+    d2 = dx * dx + dy * dy
+    inv_d = 1.0 / math.sqrt(d2)
+    c = ir0 - r02 * inv_d * inv_d * inv_d
+    return c * dx, c * dy, d2, inv_d
+
+
+@njit(inline="always", **_jit)
+def _spring_axial(q, i, j, l, ir0, r02, b):
+    dx = q[0, j, l] - q[0, i, l]
+    dy = q[1, j, l] - q[1, i, l]
+    d2 = dx * dx + dy * dy
+    inv_d = 1.0 / math.sqrt(d2)
+    rate = ((q[2, j, l] - q[2, i, l]) * dx + (q[3, j, l] - q[3, i, l]) * dy) * inv_d  # dΔ/dt
+    c = ir0 - r02 * inv_d * inv_d * inv_d + b * rate * rate * rate * inv_d
+    return c * dx, c * dy, d2, inv_d
+
+
+@njit(inline="always", **_jit)
+def _spring_relative(q, i, j, l, ir0, r02, b):
+    dx = q[0, j, l] - q[0, i, l]
+    dy = q[1, j, l] - q[1, i, l]
+    dvx = q[2, j, l] - q[2, i, l]
+    dvy = q[3, j, l] - q[3, i, l]
+    d2 = dx * dx + dy * dy
+    inv_d = 1.0 / math.sqrt(d2)
+    c = ir0 - r02 * inv_d * inv_d * inv_d
+    w = b * (dvx * dvx + dvy * dvy)
+    return c * dx + w * dvx, c * dy + w * dvy, d2, inv_d
+
+
+@njit(inline="always", **_jit)
+def _spring_paper_eq7(q, i, j, l, ir0, r02, b):
+    dx = q[0, j, l] - q[0, i, l]
+    dy = q[1, j, l] - q[1, i, l]
+    dvx = q[2, j, l] - q[2, i, l]
+    dvy = q[3, j, l] - q[3, i, l]
+    d2 = dx * dx + dy * dy
+    inv_d = 1.0 / math.sqrt(d2)
+    s2 = dvx * dvx + dvy * dvy
+    c = ir0 - r02 * inv_d * inv_d * inv_d + b * s2 * math.sqrt(s2) * inv_d
+    return c * dx, c * dy, d2, inv_d
+
+
+# The damping law is chosen by passing one of these to the kernel: numba compiles (and
+# caches) one kernel per law, so no law's branch sits inside the loops.
+SPRINGS = {"none": _spring_none, "axial": _spring_axial, "relative": _spring_relative,
+           "paper-eq7": _spring_paper_eq7}
+
+
+@njit(inline="always", **_jit)
+def _spring_check(d2, inv_d, r0, ir0, min_lam, pot):
+    """Smallest stretch so far and the potential energy with this spring added."""
+    lam = d2 * inv_d * ir0
+    return min(min_lam, lam), pot + r0 * (0.5 * lam * lam + r0 * inv_d - 1.5)
+
+
+@njit(inline="always", **_jit)
+def _push_out(q, dq, n, l, s):
+    """Radial forcing s ĉ on mass n of member l."""
+    x = q[0, n, l]
+    y = q[1, n, l]
+    g = s / math.sqrt(max(x * x + y * y, 1e-300))
+    dq[2, n, l] += g * x
+    dq[3, n, l] += g * y
+
+
+@njit(**_jit)
+def _derivative(spring, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forcing, check, min_lam, pot,
+                sin_amp):
+    """dq = (vx, vy, ax, ay) at state q (4, N, L) and forcing phases ph (L,); with
+    ``check`` also each member's smallest stretch and potential energy. ``sin_amp`` is
+    scratch space (L,)."""
+    _, N, L = q.shape
+    # Flat loops: a loop over members inside a loop over masses costs a vector-loop
+    # set-up per mass, which dominates when there is one member.
+    half = 2 * N * L
+    qf = q.reshape(2 * half)
+    dqf = dq.reshape(2 * half)
+    for z in range(half):
+        dqf[z] = qf[half + z]
+    for z in range(half, 2 * half):
+        dqf[z] = 0.0
+    if L == 1:
+        for e in range(ei.shape[0]):
+            i = ei[e]
+            j = ej[e]
+            r0 = rest[e]
+            ir0 = irest[e]
+            fx, fy, d2, inv_d = spring(q, i, j, 0, ir0, r0 * r0, b)
             if check:
-                min_lam[l] = min(min_lam[l], lam)  # NaN shows up in pot instead
-                pot[l] += r0 * (0.5 * lam * lam + inv_lam - 1.5)
-        for l in range(L):
-            ax[i, l] += tx[l]
-            ay[i, l] += ty[l]
-        for l in range(L):
-            ax[j, l] -= tx[l]
-            ay[j, l] -= ty[l]
+                min_lam[0], pot[0] = _spring_check(d2, inv_d, r0, ir0, min_lam[0], pot[0])
+            dq[2, i, 0] += fx
+            dq[3, i, 0] += fy
+            dq[2, j, 0] -= fx
+            dq[3, j, 0] -= fy
+    else:
+        for e in range(ei.shape[0]):
+            i = ei[e]
+            j = ej[e]
+            r0 = rest[e]
+            ir0 = irest[e]
+            r02 = r0 * r0
+            for l in range(L):
+                fx, fy, d2, inv_d = spring(q, i, j, l, ir0, r02, b)
+                if check:
+                    min_lam[l], pot[l] = _spring_check(d2, inv_d, r0, ir0, min_lam[l], pot[l])
+                dq[2, i, l] += fx
+                dq[3, i, l] += fy
+                dq[2, j, l] -= fx
+                dq[3, j, l] -= fy
     if forcing:
         for l in range(L):
-            tx[l] = amp[l] * math.sin(ph[l])
-        for n in range(N):
-            for l in range(L):
-                x = px[n, l]
-                y = py[n, l]
-                inv_r = 1.0 / math.sqrt(max(x * x + y * y, 1e-300))
-                ax[n, l] += tx[l] * x * inv_r
-                ay[n, l] += tx[l] * y * inv_r
-    for k in range(fixed_idx.shape[0]):
+            sin_amp[l] = amp[l] * math.sin(ph[l])
+        if L == 1:
+            for n in range(N):
+                _push_out(q, dq, n, 0, sin_amp[0])
+        else:
+            for n in range(N):
+                for l in range(L):
+                    _push_out(q, dq, n, l, sin_amp[l])
+    for m in range(fixed_idx.shape[0]):
         for l in range(L):
-            ax[fixed_idx[k], l] = 0.0
-            ay[fixed_idx[k], l] = 0.0
+            for c in range(4):
+                dq[c, fixed_idx[m], l] = 0.0
 
 
-@njit(cache=True, nogil=True)
-def _run_chunk(X, Y, VX, VY, phase, step, status, fail_step, energy_ref, amp, omega,
-               b0, L, n_steps, h, ei, ej, rest, fixed_idx, law, b, forcing,
-               ta, tb, tc, min_stretch, max_growth, every, rec, RX, RY, RVX, RVY, RE, RP):
-    N = X.shape[0]
+@njit(**_jit)
+def _failure(energy, min_lam, energy_ref, min_stretch, max_growth):
+    if not (math.isfinite(energy) and math.isfinite(min_lam)):
+        return NONFINITE
+    if min_lam < min_stretch:
+        return COMPRESSED
+    if energy - energy_ref > max_growth:
+        return ENERGY
+    return OK
+
+
+@njit(**_jit)
+def _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega, b0, L, n_steps, h,
+               ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc,
+               min_stretch, max_growth, every, rec, RQ, RE, RP):
+    N = Q.shape[1]
     S = tb.shape[0]
-    cx = np.empty((N, L)); cy = np.empty((N, L)); cvx = np.empty((N, L)); cvy = np.empty((N, L))
-    for n in range(N):
-        for l in range(L):
-            cx[n, l] = X[n, b0 + l]; cy[n, l] = Y[n, b0 + l]
-            cvx[n, l] = VX[n, b0 + l]; cvy[n, l] = VY[n, b0 + l]
-    px = cx.copy(); py = cy.copy(); pvx = cvx.copy(); pvy = cvy.copy()
-    sx = np.empty((N, L)); sy = np.empty((N, L))
-    kvx = np.empty((S, N, L)); kvy = np.empty((S, N, L))
-    kax = np.empty((S, N, L)); kay = np.empty((S, N, L))
-    tx = np.empty(L); ty = np.empty(L)
-    min_lam = np.empty(L); pot = np.empty(L); sph = np.empty(L)
-    ph = np.empty(L); prev_ph = np.empty(L); last_e = np.zeros(L)
-    alive = np.empty(L, np.bool_)
-    n_alive = 0
-    for l in range(L):
-        ph[l] = phase[b0 + l]
-        prev_ph[l] = ph[l]
-        alive[l] = status[b0 + l] == 0
-        n_alive += alive[l]
+    size = 4 * N * L
+    cur = np.ascontiguousarray(Q[:, :, b0:b0 + L])
+    prev = cur.copy()
+    stage = np.empty_like(cur)
+    k = np.empty((S, 4, N, L))
+    kin = np.empty(L)
+    min_lam = np.empty(L)
+    pot = np.empty(L)
+    sph = np.empty(L)
+    ph = phase[b0:b0 + L].copy()
+    prev_ph = ph.copy()
+    last_e = np.zeros(L)
+    lane_amp = amp[b0:b0 + L].copy()
+    lane_omega = omega[b0:b0 + L].copy()
+    alive = status[b0:b0 + L] == OK
+    n_alive = alive.sum()
 
     for s in range(n_steps + 1):
         # Stage 1 of every explicit method sits at the current state: its force pass
         # also checks that state, so the check costs almost nothing.
-        for l in range(L):
-            min_lam[l] = np.inf
-            pot[l] = 0.0
-        _forces(cx, cy, cvx, cvy, ph, amp[b0:b0 + L], ei, ej, rest, fixed_idx, law, b, forcing,
-                kax[0], kay[0], tx, ty, True, min_lam, pot)
-        for l in range(L):
-            tx[l] = 0.0
-        for n in range(N):
-            for l in range(L):
-                tx[l] += 0.5 * (cvx[n, l] * cvx[n, l] + cvy[n, l] * cvy[n, l])
+        min_lam[:] = np.inf
+        pot[:] = 0.0
+        _derivative(spring, cur, k[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
+                    True, min_lam, pot, kin)
+        kin[:] = 0.0
+        flat_v = cur.reshape(size)[size // 2:]
+        if L == 1:
+            for z in range(size // 2):
+                kin[0] += 0.5 * flat_v[z] * flat_v[z]
+        else:
+            for c in range(2, 4):
+                for n in range(N):
+                    for l in range(L):
+                        kin[l] += 0.5 * cur[c, n, l] * cur[c, n, l]
         for l in range(L):
             if not alive[l]:
                 continue
-            energy = tx[l] + pot[l]
-            code = 0
-            if not (math.isfinite(energy) and math.isfinite(min_lam[l])):
-                code = 1
-            elif min_lam[l] < min_stretch:
-                code = 2
-            elif energy - energy_ref[b0 + l] > max_growth:
-                code = 3
-            if code == 0:
-                last_e[l] = energy
+            code = _failure(kin[l] + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+            if code == OK:
+                last_e[l] = kin[l] + pot[l]
                 continue
             alive[l] = False
             n_alive -= 1
@@ -150,102 +227,101 @@ def _run_chunk(X, Y, VX, VY, phase, step, status, fail_step, energy_ref, amp, om
             fail_step[b0 + l] = step[b0 + l]
             if s > 0:
                 # Keep the last good state: the one before the substep that broke it.
-                for n in range(N):
-                    cx[n, l] = px[n, l]; cy[n, l] = py[n, l]
-                    cvx[n, l] = pvx[n, l]; cvy[n, l] = pvy[n, l]
+                cur[:, :, l] = prev[:, :, l]
                 ph[l] = prev_ph[l]
                 step[b0 + l] -= 1
         if s > 0 and s % every == 0:
             m = s // every - 1
-            for n in range(N):
-                for l in range(L):
-                    if rec[0]:
-                        RX[m, n, b0 + l] = cx[n, l]; RY[m, n, b0 + l] = cy[n, l]
-                    if rec[1]:
-                        RVX[m, n, b0 + l] = cvx[n, l]; RVY[m, n, b0 + l] = cvy[n, l]
-            for l in range(L):
-                if rec[2]:
-                    RE[m, b0 + l] = last_e[l]
-                if rec[3]:
-                    RP[m, b0 + l] = ph[l]
+            if rec[0]:
+                RQ[m, 0:2, :, b0:b0 + L] = cur[0:2]
+            if rec[1]:
+                RQ[m, 2:4, :, b0:b0 + L] = cur[2:4]
+            if rec[2]:
+                RE[m, b0:b0 + L] = last_e
+            if rec[3]:
+                RP[m, b0:b0 + L] = ph
         if s == n_steps:
             break
         if n_alive == 0:
             continue
 
-        for n in range(N):
-            for l in range(L):
-                kvx[0, n, l] = cvx[n, l]; kvy[0, n, l] = cvy[n, l]
+        flat_cur = cur.reshape(size)
+        flat_stage = stage.reshape(size)
         for st in range(1, S):
-            for n in range(N):
-                for l in range(L):
-                    sx[n, l] = cx[n, l]; sy[n, l] = cy[n, l]
-                    kvx[st, n, l] = cvx[n, l]; kvy[st, n, l] = cvy[n, l]
-            for k in range(st):
-                w = h * ta[st, k]
-                if w == 0.0:
-                    continue
-                for n in range(N):
-                    for l in range(L):
-                        sx[n, l] += w * kvx[k, n, l]; sy[n, l] += w * kvy[k, n, l]
-                        kvx[st, n, l] += w * kax[k, n, l]; kvy[st, n, l] += w * kay[k, n, l]
+            flat_stage[:] = flat_cur
+            for r in range(st):
+                w = h * ta[st, r]
+                if w != 0.0:
+                    flat_k = k[r].reshape(size)
+                    for z in range(size):
+                        flat_stage[z] += w * flat_k[z]
             for l in range(L):
-                sph[l] = ph[l] + tc[st] * h * omega[b0 + l]
-            _forces(sx, sy, kvx[st], kvy[st], sph, amp[b0:b0 + L], ei, ej, rest, fixed_idx, law, b,
-                    forcing, kax[st], kay[st], tx, ty, False, min_lam, pot)
+                sph[l] = ph[l] + tc[st] * h * lane_omega[l]
+            _derivative(spring, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+                        forcing, False, min_lam, pot, kin)
 
-        # The new state goes into the buffers of the previous one, then the two swap.
-        for n in range(N):
-            for l in range(L):
-                px[n, l] = cx[n, l]; py[n, l] = cy[n, l]
-                pvx[n, l] = cvx[n, l]; pvy[n, l] = cvy[n, l]
-        for k in range(S):
-            w = h * tb[k]
-            if w == 0.0:
-                continue
-            for n in range(N):
-                for l in range(L):
-                    px[n, l] += w * kvx[k, n, l]; py[n, l] += w * kvy[k, n, l]
-                    pvx[n, l] += w * kax[k, n, l]; pvy[n, l] += w * kay[k, n, l]
+        # The new state goes into the buffer of the previous one, then the two swap.
+        flat_prev = prev.reshape(size)
+        flat_prev[:] = flat_cur
+        for r in range(S):
+            w = h * tb[r]
+            if w != 0.0:
+                flat_k = k[r].reshape(size)
+                for z in range(size):
+                    flat_prev[z] += w * flat_k[z]
         for l in range(L):
             prev_ph[l] = ph[l]
             if alive[l]:
-                p = ph[l] + h * omega[b0 + l]
+                p = ph[l] + h * lane_omega[l]
                 ph[l] = p - TWO_PI if p >= TWO_PI else p
                 step[b0 + l] += 1
             else:
-                for n in range(N):
-                    px[n, l] = cx[n, l]; py[n, l] = cy[n, l]
-                    pvx[n, l] = cvx[n, l]; pvy[n, l] = cvy[n, l]
-        cx, px = px, cx
-        cy, py = py, cy
-        cvx, pvx = pvx, cvx
-        cvy, pvy = pvy, cvy
+                prev[:, :, l] = cur[:, :, l]
+        cur, prev = prev, cur
 
-    for n in range(N):
-        for l in range(L):
-            X[n, b0 + l] = cx[n, l]; Y[n, b0 + l] = cy[n, l]
-            VX[n, b0 + l] = cvx[n, l]; VY[n, b0 + l] = cvy[n, l]
-    for l in range(L):
-        phase[b0 + l] = ph[l]
+    Q[:, :, b0:b0 + L] = cur
+    phase[b0:b0 + L] = ph
 
 
-@njit(cache=True, parallel=True)
-def _run(X, Y, VX, VY, phase, step, status, fail_step, energy_ref, amp, omega, n_steps, h,
-         ei, ej, rest, fixed_idx, law, b, forcing, ta, tb, tc, min_stretch, max_growth,
-         every, rec, RX, RY, RVX, RVY, RE, RP, chunk):
-    B = X.shape[1]
+@njit(cache=True, parallel=True, error_model="numpy")
+def _run(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega, n_steps, h,
+         ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc, min_stretch, max_growth,
+         every, rec, RQ, RE, RP, chunk):
+    B = Q.shape[2]
     n_chunks = (B + chunk - 1) // chunk
     for c in prange(n_chunks):
         b0 = c * chunk
-        L = min(chunk, B - b0)
-        _run_chunk(X, Y, VX, VY, phase, step, status, fail_step, energy_ref, amp, omega,
-                   b0, L, n_steps, h, ei, ej, rest, fixed_idx, law, b, forcing,
-                   ta, tb, tc, min_stretch, max_growth, every, rec, RX, RY, RVX, RVY, RE, RP)
+        _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega, b0,
+                   min(chunk, B - b0), n_steps, h, ei, ej, rest, irest, fixed_idx, b,
+                   forcing, ta, tb, tc, min_stretch, max_growth, every, rec, RQ, RE, RP)
+
+
+def matching_order(edges: np.ndarray) -> np.ndarray:
+    """An order of the springs in which consecutive ones share no mass.
+
+    Each spring adds its force to both of its masses; when the next spring touches one of
+    them, its update must wait for the previous store (a dependency through memory of
+    ~10 cycles). Grouping the springs into matchings (a greedy edge colouring) takes these
+    chains out of the loop. Returns the permutation of the spring indices.
+    """
+    used: dict[int, set[int]] = {}
+    colour = np.empty(len(edges), dtype=np.int64)
+    for e, (i, j) in enumerate(edges):
+        taken = used.setdefault(int(i), set()) | used.setdefault(int(j), set())
+        c = next(c for c in range(len(edges) + 1) if c not in taken)
+        colour[e] = c
+        used[int(i)].add(c)
+        used[int(j)].add(c)
+    return np.lexsort((edges[:, 1], edges[:, 0], colour))
+
+
+def _chunk_size(batch: int, threads: int, cap: int) -> int:
+    """Members per chunk: every thread busy, but no chunk wider than ``cap``."""
+    return max(1, min(cap, -(-batch // threads)))
 
 
 class NumbaKernel(Kernel):
-    """Parallel over chunks of the batch; ``chunk`` members share one thread's loop."""
+    """Parallel over chunks of at most ``chunk`` members, one chunk per thread at a time."""
 
     backend = "numba"
 
@@ -255,40 +331,44 @@ class NumbaKernel(Kernel):
             raise ValueError(f"chunk={chunk!r} must be an integer >= 1")
         self.chunk = chunk
         net = self.network
-        self._ei = np.ascontiguousarray(net.edges[:, 0])
-        self._ej = np.ascontiguousarray(net.edges[:, 1])
-        self._rest = np.ascontiguousarray(net.rest_lengths, dtype=float)
-        self._fixed = np.flatnonzero(net.fixed).astype(np.int64)
-        self._law = LAW_CODES[scene.damping]
+        order = matching_order(net.edges)
+        # Unsigned indices: numba then skips the negative-index wraparound, which would
+        # otherwise stop the spring loop from vectorising.
+        self._ei = np.ascontiguousarray(net.edges[order, 0], dtype=np.uint64)
+        self._ej = np.ascontiguousarray(net.edges[order, 1], dtype=np.uint64)
+        self._rest = np.ascontiguousarray(net.rest_lengths[order], dtype=float)
+        self._irest = 1.0 / self._rest
+        self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
+        self._spring = SPRINGS[scene.damping]
         tab = self.tableau
-        self._tab = (np.ascontiguousarray(tab.a), np.ascontiguousarray(tab.b), np.ascontiguousarray(tab.c))
+        self._tab = tuple(np.ascontiguousarray(t) for t in (tab.a, tab.b, tab.c))
         self._max_growth = scene.stability.max_energy_growth * int((~net.fixed).sum())
 
     def _advance(self, st, n_steps, a, omega, record):
+        import numba
+
         sc = self.scene
         B = st.batch_size
-        lanes = [np.ascontiguousarray(arr[..., k].T) for arr in (st.positions, st.velocities) for k in (0, 1)]
+        Q = np.ascontiguousarray(np.concatenate([st.positions, st.velocities], axis=2).transpose(2, 1, 0))
         T = n_steps // sc.record_every if record else 0
-        N = self.network.n_masses
-        rec = np.array([name in record for name in ("positions", "velocities", "energy", "phase")])
-        big = lambda on: np.empty((T, N, B) if on else (0, 0, 0))
-        RX, RY = big(rec[REC_POS]), big(rec[REC_POS])
-        RVX, RVY = big(rec[REC_VEL]), big(rec[REC_VEL])
-        RE = np.empty((T, B) if rec[REC_ENERGY] else (0, 0))
-        RP = np.empty((T, B) if rec[REC_PHASE] else (0, 0))
-        _run(*lanes, st.phase, st.step, st.status, st.fail_step, st.energy_ref,
+        rec = np.array([name in record for name in RECORDS])
+        RQ = np.empty((T, 4, self.network.n_masses, B) if rec[0] or rec[1] else (0, 4, 0, 0))
+        RE = np.empty((T, B) if rec[2] else (0, 0))
+        RP = np.empty((T, B) if rec[3] else (0, 0))
+        chunk = _chunk_size(B, numba.get_num_threads(), self.chunk)
+        _run(self._spring, Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref,
              np.ascontiguousarray(a), np.ascontiguousarray(omega), n_steps, sc.dt,
-             self._ei, self._ej, self._rest, self._fixed, self._law, float(sc.b), bool(sc.forcing),
-             *self._tab, sc.stability.min_stretch, self._max_growth, sc.record_every, rec,
-             RX, RY, RVX, RVY, RE, RP, self.chunk)
-        X, Y, VX, VY = lanes
-        st.positions[...] = np.stack([X.T, Y.T], axis=-1)
-        st.velocities[...] = np.stack([VX.T, VY.T], axis=-1)
-        if rec[REC_POS]:
-            record["positions"][...] = np.stack([RX, RY], axis=-1).transpose(2, 0, 1, 3)
-        if rec[REC_VEL]:
-            record["velocities"][...] = np.stack([RVX, RVY], axis=-1).transpose(2, 0, 1, 3)
-        if rec[REC_ENERGY]:
+             self._ei, self._ej, self._rest, self._irest, self._fixed, float(sc.b),
+             bool(sc.forcing), *self._tab, sc.stability.min_stretch, self._max_growth,
+             sc.record_every, rec, RQ, RE, RP, chunk)
+        qt = Q.transpose(2, 1, 0)  # (B, N, 4)
+        st.positions[...] = qt[..., 0:2]
+        st.velocities[...] = qt[..., 2:4]
+        if rec[0]:
+            record["positions"][...] = RQ[:, 0:2].transpose(3, 0, 2, 1)
+        if rec[1]:
+            record["velocities"][...] = RQ[:, 2:4].transpose(3, 0, 2, 1)
+        if rec[2]:
             record["energy"][...] = RE.T
-        if rec[REC_PHASE]:
+        if rec[3]:
             record["phase"][...] = RP.T
