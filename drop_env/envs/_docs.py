@@ -55,7 +55,8 @@ ARGUMENTS = """
     ``rule="triangulated"``, ``layers=(1, 8, 16, 24)``, ``edges=None`` (with
     ``rule="custom"``), ``damping="axial"``, ``b=1.0``, ``integrator="rk4"``, ``dt=1e-3``,
     ``start="relaxed"``, ``perturbation=0.01``, ``control_interval=0.5``,
-    ``sample_every=10`` (substeps between the samples the reward uses),
+    ``sample_every`` (substeps between the samples the reward uses: 50 for the polygon
+    task, 10 for the locking task, whose strobes are interpolated between samples),
     ``a_range=(0.0, 8.0)``, ``f_range=(1.0, 2.0)`` (the paper's regime map),
     ``obs_mode="features"``, ``control_cost=0.0``, ``instability_penalty=10.0``,
     ``backend="numba"``, ``stability=Stability()``, ``render_size=(400, 400)``,

@@ -1,6 +1,7 @@
 """Which targets can forcing reach? Grid-search constant forcing and run a random policy.
 
     python -m drop_env.envs.achievability [--na 13] [--nf 21] [--random 32] [--write]
+                                          [--kw damping=relative --kw b=0.5 ...]
 
 For each id, every cell of a grid over (a′, f′) (the whole action box) is one member of
 ONE vector env, held at its constant action for a full episode; the per-step reward of
@@ -37,8 +38,25 @@ TASKS = {
 }
 
 
-def vector_env(env_id: str, batch: int, steps: int):
-    return gym.make_vec(env_id, num_envs=batch, vectorization_mode="vector_entry_point", max_episode_steps=steps)
+def vector_env(env_id: str, batch: int, steps: int, kwargs: dict):
+    return gym.make_vec(env_id, num_envs=batch, vectorization_mode="vector_entry_point",
+                        max_episode_steps=steps, **kwargs)
+
+
+def parse_kw(items: list[str]) -> dict:
+    """``key=value`` pairs; values read as Python literals where they parse as one."""
+    import ast
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--kw {item!r}: write key=value, e.g. damping=relative")
+        try:
+            out[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            out[key] = value
+    return out
 
 
 def episode_scores(env, env_id: str, actions_of, steps: int, seed: int, desc: str) -> tuple[np.ndarray, np.ndarray]:
@@ -63,16 +81,16 @@ def episode_scores(env, env_id: str, actions_of, steps: int, seed: int, desc: st
     return total / steps, blew_up
 
 
-def survey(env_id: str, na: int, nf: int, n_random: int, steps: int, seed: int) -> dict:
+def survey(env_id: str, na: int, nf: int, n_random: int, steps: int, seed: int, kwargs: dict) -> dict:
     _, targets, name = TASKS[env_id]
     ua, uf = np.meshgrid(np.linspace(-1, 1, na), np.linspace(-1, 1, nf), indexing="ij")
     grid = np.stack([ua.ravel(), uf.ravel()], axis=-1).astype(np.float32)
-    env = vector_env(env_id, len(grid), steps)
+    env = vector_env(env_id, len(grid), steps, kwargs)
     a_vals, f_vals = env.unwrapped.core.map_actions(grid)
     const, const_blow = episode_scores(env, env_id, lambda t: grid, steps, seed, f"{env_id} grid")
     rng = np.random.default_rng(seed + 1)
     rand_actions = rng.uniform(-1, 1, (steps, n_random, 2)).astype(np.float32)
-    rand, rand_blow = episode_scores(vector_env(env_id, n_random, steps), env_id, lambda t: rand_actions[t],
+    rand, rand_blow = episode_scores(vector_env(env_id, n_random, steps, kwargs), env_id, lambda t: rand_actions[t],
                                      steps, seed + 10_000, f"{env_id} random")
     rows = []
     for k, target in enumerate(targets):
@@ -86,15 +104,17 @@ def survey(env_id: str, na: int, nf: int, n_random: int, steps: int, seed: int) 
         })
     reachable = [r for r in rows if r["best_constant"] >= REACHABLE]
     default = max(reachable, key=lambda r: r["best_constant"] - r["random_mean"])[name] if reachable else None
-    return {"id": env_id, "target_name": name, "rows": rows, "suggested_default": default,
+    return {"id": env_id, "target_name": name, "kwargs": kwargs, "rows": rows, "suggested_default": default,
             "grid": [na, nf], "cells": len(grid), "random_episodes": n_random, "steps": steps,
             "constant_blow_ups": int(const_blow.sum()), "random_blow_ups": int(rand_blow.sum())}
 
 
 def markdown(results: list[dict], seconds: float) -> str:
+    kw = results[0]["kwargs"]
+    kw_text = ", ".join(f"{k}={v!r}" for k, v in kw.items()) if kw else "default keywords"
     lines = [BEGIN, "",
              f"Measured by `python -m drop_env.envs.achievability --write` in {seconds:.0f} s "
-             "(default keywords, rewards are the mean task reward per step over one episode of "
+             f"({kw_text}; rewards are the mean task reward per step over one episode of "
              f"{results[0]['steps']} steps, control cost 0).", ""]
     for res in results:
         name = res["target_name"]
@@ -132,10 +152,12 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=MAX_EPISODE_STEPS, help="steps per episode")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ids", nargs="*", default=list(TASKS), help="env ids to survey")
+    p.add_argument("--kw", action="append", default=[], help="an env keyword as key=value (repeatable)")
     p.add_argument("--write", action="store_true", help="write the table into docs/ENVIRONMENTS.md")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
-    results = [survey(i, args.na, args.nf, args.random, args.steps, args.seed) for i in args.ids]
+    kwargs = parse_kw(args.kw)
+    results = [survey(i, args.na, args.nf, args.random, args.steps, args.seed, kwargs) for i in args.ids]
     seconds = time.perf_counter() - t0
     section = markdown(results, seconds)
     print(section)

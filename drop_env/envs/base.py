@@ -15,6 +15,9 @@ from .core import DropCore
 
 def make_core(task_class, batch: int, kwargs: dict) -> DropCore:
     """A core from the keyword arguments of an env: EnvConfig's and the task's fields."""
+    # Each task samples as densely as its reward needs: polygon shares are averages of a
+    # smooth quantity (10 samples a default interval), strobes are interpolated (50).
+    kwargs = {"sample_every": task_class.default_sample_every, **kwargs}
     env_kw, rest = split_kwargs(EnvConfig, kwargs)
     task_kw, unknown = split_kwargs(task_class, rest)
     if unknown:

@@ -63,7 +63,8 @@ class EnvConfig:
         perturbation: standard deviation of the Gaussian displacement of every free mass
             coordinate drawn at reset from the env's RNG (breaks the 8-fold symmetry).
         control_interval: simulated time an action is held (rounded to whole substeps).
-        sample_every: substeps between the samples the reward is computed from.
+        sample_every: substeps between the samples the reward is computed from (the envs
+            default to their task's ``default_sample_every``: 50 polygon, 10 locking).
         a_range, f_range: the forcing amplitude a′ and frequency f′ that actions -1 and +1
             map to.
         obs_mode: ``"features"`` (a short documented vector) or ``"full"`` (all positions

@@ -55,11 +55,13 @@ class LockingTask:
         layer: the ring whose mass radii are the signal (1 = innermost, -1 = outermost).
     """
 
-    target_ratio: int = 2
+    target_ratio: int = 1
     lock_periods: int = 16
     lock_tolerance: float = 0.1
     response_floor: float = 0.01
     layer: int = -1
+
+    default_sample_every = 10  # substeps between reward samples unless sample_every is given
 
     def __post_init__(self):
         if not (isinstance(self.target_ratio, int) and not isinstance(self.target_ratio, bool) and self.target_ratio >= 1):

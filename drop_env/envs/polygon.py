@@ -29,7 +29,7 @@ _DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` l
     ``lobe_shares`` (all k), ``deformation`` (rms Σ_k A_k, rest lengths), ``a``, ``f``,
     ``time``, ``instability``.
 
-    Task keywords: ``target_lobes`` (default 4, see docs/ENVIRONMENTS.md for why),
+    Task keywords: ``target_lobes`` (default 8: the only lobe count constant forcing reaches, docs/ENVIRONMENTS.md),
     ``layer=-1``, ``deform_floor=0.01``.
 """ + _docs.EPISODE_END + _docs.ARGUMENTS + """
     ## Version history

@@ -21,9 +21,11 @@ class PolygonTask:
             the share of its numerical noise.
     """
 
-    target_lobes: int = 4
+    target_lobes: int = 8
     layer: int = -1
     deform_floor: float = 0.01
+
+    default_sample_every = 50  # substeps between reward samples unless sample_every is given
 
     def __post_init__(self):
         if not (isinstance(self.target_lobes, int) and not isinstance(self.target_lobes, bool) and self.target_lobes >= 1):

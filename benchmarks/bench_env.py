@@ -1,0 +1,91 @@
+"""Env steps per second, single and vector (n = 16, 64), against the raw kernel.
+
+    python benchmarks/bench_env.py [--steps 40] [--repeats 3] [--id drop_env/DropPolygon-v0]
+
+For each batch size the env is stepped ``--steps`` times with random actions, and the
+raw kernel (the env's own scene and kernel, so the same substeps and records) advances
+the same batch over the same simulated time with the same (a′, f′), one call per
+control interval. The env layer's overhead is (t_env − t_kernel) / t_kernel. Runs of
+env and kernel alternate and the fastest of ``--repeats`` counts, so a neighbour's load
+on a shared machine biases neither side. Last line: JSON with the headline figures.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import drop_env  # noqa: F401  (registers the ids)
+
+
+def time_env(env, actions, vector: bool) -> float:
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for u in actions:
+        env.step(u if vector else u[0])
+    return time.perf_counter() - t0
+
+
+def time_kernel(core, actions) -> float:
+    kernel, n_sub = core.kernel, core.config.n_substeps
+    state = kernel.initial_state(core.batch, perturbation=core.config.perturbation, rng=0, positions=core.equilibrium)
+    a_f = [core.map_actions(u) for u in actions]  # mapping is env work; done before the clock
+    t0 = time.perf_counter()
+    for a, f in a_f:
+        state = kernel.advance(state, n_sub, a, f).state
+    return time.perf_counter() - t0
+
+
+def bench(env_id: str, n: int, steps: int, repeats: int) -> dict:
+    if n == 1:
+        env = gym.make(env_id)
+    else:
+        env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    core = env.unwrapped.core
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+    time_env(env, actions[:1], n > 1)  # compile / warm caches
+    time_kernel(core, actions[:1])
+    t_env, t_kernel = [], []
+    for _ in range(repeats):
+        t_env.append(time_env(env, actions, n > 1))
+        t_kernel.append(time_kernel(core, actions))
+    te, tk = min(t_env), min(t_kernel)
+    return {"n": n, "env_steps_per_s": n * steps / te, "kernel_steps_per_s": n * steps / tk,
+            "substeps_per_s": n * steps * core.config.n_substeps / te,
+            "overhead_fraction": (te - tk) / tk}
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--id", default="drop_env/DropPolygon-v0")
+    p.add_argument("--steps", type=int, default=40, help="env steps per timed run")
+    p.add_argument("--repeats", type=int, default=3)
+    args = p.parse_args(argv)
+    rows = []
+    from tqdm import tqdm
+
+    for n in tqdm((1, 16, 64), desc="batch sizes"):
+        rows.append(bench(args.id, n, args.steps, args.repeats))
+    print(f"\n{args.id}, default keywords (control interval 0.5 = 500 substeps), {args.steps} steps, best of {args.repeats}\n")
+    print("| n | env steps/s | kernel intervals/s | member-substeps/s (env) | env overhead |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['n']} | {r['env_steps_per_s']:.1f} | {r['kernel_steps_per_s']:.1f} | "
+              f"{r['substeps_per_s']:.3g} | {100 * r['overhead_fraction']:+.1f} % |")
+    by_n = {r["n"]: r for r in rows}
+    print(json.dumps({
+        "id": args.id,
+        "single_env_steps_per_s": round(by_n[1]["env_steps_per_s"], 2),
+        "single_overhead_fraction": round(by_n[1]["overhead_fraction"], 4),
+        "vector16_env_steps_per_s": round(by_n[16]["env_steps_per_s"], 2),
+        "vector16_overhead_fraction": round(by_n[16]["overhead_fraction"], 4),
+        "vector64_env_steps_per_s": round(by_n[64]["env_steps_per_s"], 2),
+        "vector64_overhead_fraction": round(by_n[64]["overhead_fraction"], 4),
+    }))
+
+
+if __name__ == "__main__":
+    main()
