@@ -13,6 +13,7 @@ from .observables import radii
 from .paper_cases import PaperCase
 from .regime_map import outer_mass
 from .shapes import InvertedPolygons, Symmetry, inverted_polygons, symmetry_of_run
+from .spectra import peaks, spectrum
 from .switch_on import settle
 
 
@@ -76,6 +77,9 @@ class CaseResult:
         return radii(self.positions[:, self.mass])
 
     mass: int = 0
+    network_spec: object = None
+    axis_tolerance: float = 0.05
+    free_line: float = float("nan")
 
     @property
     def agrees(self) -> bool:
@@ -83,9 +87,23 @@ class CaseResult:
         return self.locking is not None and self.locking.kind == self.case.ratio
 
 
+def free_line(x, dt: float, f_p: float) -> float:
+    """Frequency of the strongest spectral line of ``x`` that is neither the forcing nor
+    one of its harmonics or sub-harmonics up to f_p/16 (NaN if there is none): the
+    network's own, unforced motion."""
+    spec = spectrum(x, dt)
+    tol = 2.0 * spec.resolution
+    locked = np.array([m * f_p / q for q in range(1, 17) for m in range(1, 4 * q)])
+    for f, _ in peaks(spec, fmin=spec.resolution, count=64):
+        if np.min(np.abs(locked - f)) > tol:
+            return f
+    return float("nan")
+
+
 def run_cases(scene: Scene, cases, run: CaseRun = CaseRun(), *, backend: str = "numba",
-              params: LockingParams = LockingParams()) -> list[CaseResult]:
-    """Run every case of ``cases`` on ``scene`` as one batch and read it."""
+              params: LockingParams = LockingParams(), keep_series: bool = True) -> list[CaseResult]:
+    """Run every case of ``cases`` on ``scene`` as one batch and read it; without
+    ``keep_series`` the results hold the verdicts only (the series are dropped)."""
     cases = tuple(cases)
     if not cases or not all(isinstance(c, PaperCase) for c in cases):
         raise ValueError("cases must be a non-empty sequence of PaperCase (see drop_env.analysis.paper_cases)")
@@ -110,14 +128,19 @@ def run_cases(scene: Scene, cases, run: CaseRun = CaseRun(), *, backend: str = "
         x = radii(pos[b, :, mass])
         if status != "ok":
             out.append(CaseResult(c, float(f[b]), status, None, None, None, 0, float(x.std()),
-                                  pos[b], ph[b], times[b], mass))
+                                  pos[b], ph[b], times[b], mass, scene.network, run.axis_tolerance))
             continue
         lk = classify_locking(x, sample_dt, float(f[b]), t0=float(times[b, 0]), params=params)
+        free = free_line(x, sample_dt, float(f[b]))
         sym = symmetry_of_run(pos[b], axis_tolerance=run.axis_tolerance)
         # inverted polygons within one motion period (q forcing periods; one when unlocked)
         q = lk.q or 1
         span = min(pos.shape[1], int(round(q / f[b] / sample_dt)) + 1)
         inv = inverted_polygons(pos[b, -span:], net, outer)
+        start = pos.shape[1] - span  # report sample indices of the whole window
+        inv = replace(inv, first=inv.first + start, second=inv.second + start)
         out.append(CaseResult(c, float(f[b]), status, lk, sym, inv, inv.lobes, float(x.std()),
-                              pos[b], ph[b], times[b], mass))
+                              pos[b], ph[b], times[b], mass, scene.network, run.axis_tolerance, free))
+    if not keep_series:
+        out = [replace(r, positions=r.positions[:0], phase=r.phase[:0], times=r.times[:0]) for r in out]
     return out

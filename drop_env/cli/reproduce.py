@@ -1,0 +1,28 @@
+"""``drop-env reproduce``: the paper's figures, its regime map and the reproduction study.
+
+Writes ``DIR/REPRODUCTION.md`` and ``DIR/figures/*.png|gif``; the regime map's chunks are
+cached in ``DIR/.cache`` (or ``--cache``), so an interrupted run resumes. ``--out docs``
+regenerates the project's own report. About 30 minutes on 2 cores; ``--quick`` is a
+few-minute smoke test of the same pipeline whose numbers are not the study's.
+"""
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("reproduce", help="regenerate the paper's figures and REPRODUCTION.md",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True, help="folder for REPRODUCTION.md and figures/ (e.g. docs)")
+    p.add_argument("--quick", action="store_true", help="short runs and a small map: a smoke test, not the study")
+    p.add_argument("--cache", default=None, help="folder for the regime map's chunks (default OUT/.cache)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def run(args) -> int:
+    from ..analysis.reproduce import reproduce
+
+    path = reproduce(args.out, quick=args.quick, progress=not args.no_progress, cache=args.cache)
+    print(f"wrote {path}")
+    return 0
