@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["simulate"]
+SUBCOMMANDS = ["simulate", "reproduce"]
 
 
 def build_parser() -> argparse.ArgumentParser:
