@@ -4,6 +4,8 @@ Every run either stays finite with its energy consistent, or ends in a reported
 blow-up that keeps the last good state; no NaN leaves the kernel."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.integrate import simpson
@@ -103,7 +105,7 @@ BLOWUPS = {
 @pytest.mark.parametrize("case", list(BLOWUPS))
 def test_blow_up_is_reported_with_the_last_good_state(case):
     sc, a, f, phase, code = BLOWUPS[case]
-    sc_rec = Scene(**{**sc.__dict__, "record": ("positions", "energy"), "record_every": 1})
+    sc_rec = replace(sc, record=("positions", "energy"), record_every=1)
     k = build_kernel(sc_rec)
     start = k.initial_state(1, phase=phase)
     roll = k.advance(start, 500, a, f)
@@ -127,8 +129,9 @@ def test_blow_up_is_reported_with_the_last_good_state(case):
         # ... and one substep from the frozen state fails again, for the same reason.
         again = ref.advance(before, 1, a, f).state
     assert ref_roll.state.status[0] == code and ref_roll.state.fail_step[0] == fail
-    scale = max(1.0, np.abs(st.positions).max())
-    assert np.abs(ref_roll.state.positions - st.positions).max() <= 1e-12 * scale
+    for name in ("positions", "velocities"):
+        ours, theirs = getattr(st, name), getattr(ref_roll.state, name)
+        assert np.abs(ours - theirs).max() <= 1e-12 * max(1.0, np.abs(ours).max()), name
     assert again.status[0] == code and again.fail_step[0] == fail
     # Every sample from the failing substep on repeats the frozen state.
     assert np.array_equal(roll.record["positions"][0, fail - 1:], np.broadcast_to(st.positions[0], roll.record["positions"][0, fail - 1:].shape))
