@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from drop_env import Network, NetworkSpec
+from drop_env.envs.config import EnvConfig
 from drop_env.envs.locking_task import LockingTask, _prime_factors
 from drop_env.envs.strobe import StrobeBuffer
 
@@ -34,7 +35,7 @@ def synthetic_run(q: int, target: int, periods: int = 30, steps: int = 40):
     """A ring of 8 masses whose radii repeat every q forcing periods: r_i(t) = 1 +
     0.05 cos(2π f t / q + 2π i / 8), fed to the locking task in ``steps`` intervals."""
     net = Network.from_spec(NetworkSpec(layers=(1, 8)))
-    run = LockingTask(target_ratio=target).bind(net, net.positions, max_strobes_per_step=4)
+    run = LockingTask(target_ratio=target).bind(net, net.positions, EnvConfig(layers=(1, 8)))
     t = H * np.arange(1, round(periods / F / H) + 1)
     theta = 2 * np.pi * np.arange(8) / 8
     r = 1.0 + 0.05 * np.cos(2 * np.pi * F * t[:, None] / q + theta)
@@ -72,7 +73,7 @@ def test_a_period_two_response_is_not_period_four():
 def test_a_still_ring_is_not_locked():
     """No oscillation: strobes agree trivially, but the response gate gives 0."""
     net = Network.from_spec(NetworkSpec(layers=(1, 8)))
-    run = LockingTask(target_ratio=1).bind(net, net.positions, max_strobes_per_step=4)
+    run = LockingTask(target_ratio=1).bind(net, net.positions, EnvConfig(layers=(1, 8)))
 
     class Start:
         phase = np.zeros(1)

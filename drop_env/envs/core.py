@@ -7,8 +7,6 @@ Per step the core does a fixed number of vectorised numpy calls, independent of 
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -16,8 +14,6 @@ from gymnasium.utils import seeding
 from ..analysis.observables import polygon_modes, radii
 from ..physics import build_kernel
 from .config import EnvConfig
-from .locking_task import LockingTask
-from .polygon_task import PolygonTask
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)
 
@@ -25,19 +21,15 @@ OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up m
 class DropCore:
     """B members of one environment configuration and one task."""
 
-    def __init__(self, config: EnvConfig, task: PolygonTask | LockingTask, batch: int):
+    def __init__(self, config: EnvConfig, task, batch: int):
+        """``task``: a PolygonTask or LockingTask (anything with ``bind``)."""
         if not isinstance(batch, int) or batch < 1:
             raise ValueError(f"num_envs={batch!r} must be an integer >= 1")
         self.config, self.batch = config, batch
         self.kernel = build_kernel(config.scene, backend=config.backend)
         self.network = net = self.kernel.network
         self.equilibrium = np.array(self.kernel.start_positions)  # relaxing is costly: once
-        if isinstance(task, LockingTask):
-            per_step = math.ceil(config.n_substeps * config.dt * config.f_range[1]) + 1
-            self.task = task.bind(net, self.equilibrium, max_strobes_per_step=per_step)
-        else:
-            self.task = task.bind(net, self.equilibrium)
-        self.spec_task = task
+        self.task = task.bind(net, self.equilibrium, config)
         eq_r = radii(self.equilibrium)
         self._ring_layers = list(range(1, len(net.layers)))
         self._mode_layers = self._ring_layers[-2:]  # the outer (up to two) rings' shapes

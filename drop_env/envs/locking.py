@@ -9,7 +9,7 @@ _DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the f
 
     ## Description
 
-    The spring-mass network of Jha et al. shows responses at f_p, f_p/2, f_p/4, f_p/8
+    The spring-mass network of Singla et al. shows responses at f_p, f_p/2, f_p/4, f_p/8
     and quasi-periodic ones depending on a′ and f′ (its Arnold tongues). The agent chooses
     a′ and f′ every control interval and is rewarded when the outer ring repeats every
     q = ``target_ratio`` forcing periods and not sooner.

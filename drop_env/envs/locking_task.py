@@ -77,10 +77,13 @@ class LockingTask:
         if not isinstance(self.layer, int) or isinstance(self.layer, bool) or self.layer == 0:
             raise ValueError(f"layer={self.layer!r} must be a ring index (1 = innermost, -1 = outermost), not 0 (the centre)")
 
-    def bind(self, network: Network, equilibrium: np.ndarray, *, max_strobes_per_step: int) -> "_LockingRun":
+    def bind(self, network: Network, equilibrium: np.ndarray, config) -> "_LockingRun":
+        """The task for ``network`` run under ``config`` (an EnvConfig)."""
         ring = self.layer if self.layer > 0 else len(network.layers) + self.layer
         if not 1 <= ring < len(network.layers):
             raise ValueError(f"layer={self.layer} is not a ring of layers={network.layers}")
+        # the strobe buffer must hold all strobes one interval can bring
+        max_strobes_per_step = math.ceil(config.n_substeps * config.dt * config.f_range[1]) + 1
         if max_strobes_per_step > self.lock_periods:
             raise ValueError(f"a control interval can hold {max_strobes_per_step} forcing periods, more than "
                              f"lock_periods={self.lock_periods}; raise lock_periods or shorten control_interval")

@@ -9,7 +9,7 @@ _DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` l
 
     ## Description
 
-    The spring-mass network of Jha et al. (a centre mass and rings of 8, 16 and 24
+    The spring-mass network of Singla et al. (a centre mass and rings of 8, 16 and 24
     masses, neo-Hookean springs, cubic damping) is forced radially with a′ sin φ. The
     agent chooses a′ and f′ every control interval and is rewarded for the share of the
     outer ring's deformation that lies in lobe count n = ``target_lobes``.

@@ -35,7 +35,8 @@ class PolygonTask:
         if not (np.isfinite(self.deform_floor) and self.deform_floor > 0):
             raise ValueError(f"deform_floor={self.deform_floor!r} must be a positive number, e.g. 0.01")
 
-    def bind(self, network: Network, equilibrium: np.ndarray) -> "_PolygonRun":
+    def bind(self, network: Network, equilibrium: np.ndarray, config=None) -> "_PolygonRun":
+        """The task for ``network``; deviations are measured from ``equilibrium``."""
         ring = self.layer if self.layer > 0 else len(network.layers) + self.layer
         if not 1 <= ring < len(network.layers):
             raise ValueError(f"layer={self.layer} is not a ring of layers={network.layers}")
