@@ -1,0 +1,61 @@
+"""Learning curves from logged training episodes: one run, or the mean and spread over
+seeds on a common grid of env steps."""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+
+def binned(episodes: list[dict], edges: np.ndarray) -> np.ndarray:
+    """Mean return of the episodes that ended in each bin of env steps (NaN when none)."""
+    t = np.array([e["timesteps"] for e in episodes], float)
+    r = np.array([e["return"] for e in episodes], float)
+    out = np.full(len(edges) - 1, np.nan)
+    if len(t) == 0:
+        return out
+    which = np.digitize(t, edges[1:-1])  # bin i holds edges[i] < t <= edges[i+1] (roughly)
+    for i in range(len(out)):
+        sel = which == i
+        if sel.any():
+            out[i] = r[sel].mean()
+    return out
+
+
+def plot_runs(runs: dict[str, list[list[dict]]], path: str | Path, title: str, bins: int = 20,
+              references: dict[str, float] | None = None) -> Path:
+    """One line per label: the mean over its runs (seeds) of the binned episode return,
+    shaded between the lowest and highest seed; horizontal lines for ``references``
+    (e.g. baselines' mean returns)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t_max = max((e["timesteps"] for eps in runs.values() for run in eps for e in run), default=1)
+    edges = np.linspace(0, t_max, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    for label, seeds in runs.items():
+        curves = np.array([binned(run, edges) for run in seeds])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # bins that no seed reached stay NaN
+            mean, lo, hi = np.nanmean(curves, 0), np.nanmin(curves, 0), np.nanmax(curves, 0)
+        line, = ax.plot(centres, mean, marker="o", ms=3, label=f"{label} (mean of {len(seeds)})"
+                        if len(seeds) > 1 else label)
+        if len(seeds) > 1:
+            ax.fill_between(centres, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+    styles = iter(["--", ":", "-.", (0, (5, 1)), (0, (1, 3))])
+    for label, value in (references or {}).items():
+        ax.axhline(value, color="0.3", ls=next(styles, "--"), lw=1.2, label=label)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("training episode return")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -1,0 +1,246 @@
+"""PPO on a drop env: construction, checkpoints that resume exactly, and trained runs as
+policies.
+
+A checkpoint is taken at the start of a rollout (just after an update), where everything
+that decides the rest of the run is: the model and its optimiser (``model.zip``, which
+also holds the step count and the last observation), the vector env mid-episode (its
+members' states and RNGs), the VecMonitor's running episode sums, the VecNormalize
+statistics, the Python / NumPy / torch RNG states, and the training episodes logged so
+far. Restoring all of it continues the run as if it had never stopped: the parameters
+after a resume equal those of an uninterrupted run (tests/test_train.py checks this).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pickle
+import random
+import shutil
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+from .hyperparams import PPOConfig
+
+CHECKPOINTS = "checkpoints"
+LATEST = "latest"  # a file naming the newest complete checkpoint folder
+EPISODE_FIELDS = ("timesteps", "return", "length")
+
+
+def wrap_env(venv, cfg: PPOConfig):
+    """VecMonitor (episode returns for the logs) and, if the config asks, VecNormalize."""
+    venv = VecMonitor(venv)
+    if cfg.normalize:
+        venv = VecNormalize(venv, gamma=cfg.gamma, **cfg.normalize)
+    return venv
+
+
+def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: str | None) -> PPO:
+    return PPO(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
+               **cfg.ppo_kwargs())
+
+
+# -- the env stack, pickled piece by piece (VecMonitor itself does not pickle) ------------
+def _layers(venv):
+    norm = venv if isinstance(venv, VecNormalize) else None
+    monitor = norm.venv if norm is not None else venv
+    return norm, monitor, monitor.venv
+
+
+def env_snapshot(venv) -> dict:
+    norm, monitor, inner = _layers(venv)
+    return {
+        "env": inner,
+        "monitor": {k: getattr(monitor, k) for k in ("episode_returns", "episode_lengths", "episode_count")},
+        "normalize": norm,  # VecNormalize pickles without its venv and its running returns
+        "returns": None if norm is None else norm.returns,
+    }
+
+
+def env_restore(snap: dict):
+    monitor = VecMonitor(snap["env"])
+    for k, v in snap["monitor"].items():
+        setattr(monitor, k, v)
+    norm = snap["normalize"]
+    if norm is None:
+        return monitor
+    norm.set_venv(monitor)
+    norm.returns = snap["returns"]
+    return norm
+
+
+def rng_state() -> dict:
+    return {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+
+
+def set_rng_state(state: dict) -> None:
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"])
+
+
+def write_episodes(path: Path, episodes: list[dict]) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, EPISODE_FIELDS)
+        w.writeheader()
+        w.writerows(episodes)
+
+
+def read_episodes(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return [{"timesteps": int(r["timesteps"]), "return": float(r["return"]), "length": int(r["length"])}
+                for r in csv.DictReader(fh)]
+
+
+def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict) -> Path:
+    """Write checkpoint ``step-<n>`` completely, then point ``latest`` at it (an atomic
+    rename), then delete older ones: a kill at any moment leaves a whole checkpoint."""
+    root = Path(run_dir) / CHECKPOINTS
+    root.mkdir(parents=True, exist_ok=True)
+    name = f"step-{model.num_timesteps:09d}"
+    tmp = root / (name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    model.save(tmp / "model.zip")
+    with open(tmp / "env.pkl", "wb") as fh:
+        pickle.dump(env_snapshot(model.get_env()), fh)
+    with open(tmp / "rng.pkl", "wb") as fh:
+        pickle.dump(rng_state(), fh)
+    write_episodes(tmp / "episodes.csv", episodes)
+    (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, **extra}, indent=2))
+    final = root / name
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(tmp, final)
+    pointer = root / (LATEST + ".tmp")
+    pointer.write_text(name)
+    os.replace(pointer, root / LATEST)
+    for old in root.glob("step-*"):
+        if old.name != name:
+            shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    pointer = Path(run_dir) / CHECKPOINTS / LATEST
+    if not pointer.exists():
+        return None
+    path = pointer.parent / pointer.read_text().strip()
+    return path if path.is_dir() else None
+
+
+def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tuple[PPO, list[dict], dict]:
+    """The model with its env and RNGs as they were at the checkpoint ``path``, the
+    episodes logged so far and the checkpoint's state.json."""
+    with open(path / "env.pkl", "rb") as fh:
+        venv = env_restore(pickle.load(fh))
+    # force_reset=False keeps the saved last observation: the env continues mid-episode
+    model = PPO.load(path / "model.zip", env=venv, device=device, force_reset=False)
+    model.tensorboard_log = tensorboard_log
+    with open(path / "rng.pkl", "rb") as fh:
+        set_rng_state(pickle.load(fh))  # after loading: building the policy draws weights
+    return model, read_episodes(path / "episodes.csv"), json.loads((path / "state.json").read_text())
+
+
+class TrainingCallback(BaseCallback):
+    """Logs finished training episodes, shows a tqdm bar and checkpoints every
+    ``every`` steps (rounded up to whole rollouts, at a rollout's start)."""
+
+    def __init__(self, run_dir: Path, total: int, every: int, episodes: list[dict], extra_state,
+                 progress: bool = True):
+        super().__init__()
+        self.run_dir, self.total, self.every = Path(run_dir), total, every
+        self.episodes, self.extra_state, self.progress = episodes, extra_state, progress
+        self.last_checkpoint = None
+        self.bar = None
+
+    def _on_training_start(self) -> None:
+        self.last_checkpoint = self.num_timesteps
+        if self.progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc="PPO", dynamic_ncols=True,
+                            mininterval=1.0)
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps - self.last_checkpoint >= self.every:
+            save_checkpoint(self.run_dir, self.model, self.episodes, self.extra_state())
+            self.last_checkpoint = self.num_timesteps
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            ep = info.get("episode")
+            if ep is not None:
+                self.episodes.append({"timesteps": self.num_timesteps, "return": float(ep["r"]), "length": int(ep["l"])})
+        if self.bar is not None:
+            self.bar.update(self.num_timesteps - self.bar.n)
+            if self.episodes and self.n_calls % 20 == 0:
+                recent = [e["return"] for e in self.episodes[-32:]]
+                self.bar.set_postfix(episode_return=f"{np.mean(recent):.1f}", refresh=False)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class PPOPolicy:
+    """A trained model acting deterministically, its observations normalised with the
+    training statistics (frozen)."""
+
+    def __init__(self, model: PPO, normalize: VecNormalize | None, name: str = "ppo"):
+        self.model, self.normalize, self.name = model, normalize, name
+
+    def start(self, n: int, env=None) -> None:
+        pass
+
+    def act(self, obs, info) -> np.ndarray:
+        if self.normalize is not None:
+            obs = self.normalize.normalize_obs(obs)
+        actions, _ = self.model.predict(obs, deterministic=True)
+        return actions
+
+
+def load_policy(path: str | Path, device: str = "cpu") -> PPOPolicy:
+    """A train.py run folder (its final model, else its latest checkpoint), a checkpoint
+    folder or a model .zip (with vecnormalize.pkl beside it if it was normalised)."""
+    from .env_factory import UserError
+
+    path = Path(path)
+    if path.is_dir() and not (path / "model.zip").exists():
+        ckpt = latest_checkpoint(path)
+        if ckpt is None:
+            raise UserError(f"{str(path)!r} holds neither model.zip nor a checkpoint; give a train.py run folder")
+        path = ckpt
+    zip_path = path / "model.zip" if path.is_dir() else path
+    if not zip_path.exists():
+        raise UserError(f"{str(zip_path)!r} does not exist; give a train.py run folder or a model .zip")
+    model = PPO.load(zip_path, device=device)
+    normalize = None
+    stats = zip_path.parent / "vecnormalize.pkl"
+    env_pkl = zip_path.parent / "env.pkl"
+    if stats.exists():
+        with open(stats, "rb") as fh:
+            normalize = pickle.load(fh)
+    elif env_pkl.exists():  # a checkpoint keeps the statistics in its env snapshot
+        with open(env_pkl, "rb") as fh:
+            normalize = pickle.load(fh)["normalize"]
+    if normalize is not None:
+        normalize.training = False
+    return PPOPolicy(model, normalize)
+
+
+def save_final(run_dir: Path, model: PPO) -> None:
+    """The final model and its VecNormalize statistics (without the env)."""
+    model.save(Path(run_dir) / "model.zip")
+    norm = model.get_vec_normalize_env()
+    if norm is not None:
+        with open(Path(run_dir) / "vecnormalize.pkl", "wb") as fh:
+            pickle.dump(norm, fh)
+

@@ -1,0 +1,209 @@
+"""Train PPO (stable-baselines3) on a drop environment.
+
+    python train.py                                    # the default env, a few minutes on 2 cores
+    python train.py --env drop_env/DropPolygon-v0 --env-kwargs target_lobes=4 --seed 1
+    python train.py --resume runs/DropLocking-v0-s0-20261214-231500   # after Ctrl-C or a kill
+
+Writes into the run folder (``--out``, default runs/<env>-s<seed>-<time>/):
+
+    config.yaml          the exact configuration (arguments, hyperparameters, versions)
+    checkpoints/         the latest checkpoint (every --checkpoint-every steps): model,
+                         env mid-episode, VecNormalize statistics, RNG states, episodes
+    model.zip            the final model (+ vecnormalize.pkl when observations are normalised)
+    episodes.csv         every training episode: env steps at its end, return, length
+    learning_curve.png   training episode return against env steps
+    eval.json            the final model scored by agents.evaluate (deterministic actions)
+    train.json           wall time, env steps/s, and the evaluation's headline numbers
+    tb/                  TensorBoard logs (tensorboard --logdir runs)
+
+The hyperparameters come from agents/hyperparams.yml (or --config), the block of the env
+id; --timesteps and --n-envs override theirs. Exit status: 0 done, 2 bad input, 130
+interrupted (resume with --resume).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import signal
+import sys
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from agents.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs
+from agents.hyperparams import DEFAULT_FILE, PPOConfig
+
+
+@dataclass
+class Args:
+    env: str = field(default=DEFAULT_ENV, metadata={"help": "registered env id, e.g. drop_env/DropPolygon-v0"})
+    env_kwargs: str = field(default="", metadata={"help": "env keyword arguments: JSON or key=value pairs, e.g. target_ratio=4"})
+    timesteps: int | None = field(default=None, metadata={"help": "total env steps (default: the config's n_timesteps)"})
+    n_envs: int | None = field(default=None, metadata={"help": "members of the batched vector env (default: the config's)"})
+    seed: int = field(default=0, metadata={"help": "seeds PPO (python, numpy, torch) and the env members seed, seed+1, ..."})
+    out: str | None = field(default=None, metadata={"help": "run folder (default runs/<env>-s<seed>-<time>)"})
+    device: str = field(default="auto", metadata={"help": "torch device: auto, cpu or cuda"})
+    config: str = field(default=str(DEFAULT_FILE), metadata={"help": "hyperparameter YAML, one block per env id"})
+    resume: str | None = field(default=None, metadata={"help": "continue the run in this folder from its last checkpoint"})
+    checkpoint_every: int = field(default=8192, metadata={"help": "env steps between checkpoints (rounded up to whole rollouts)"})
+    eval_episodes: int = field(default=16, metadata={"help": "episodes of the final evaluation"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar (--no-progress to hide it)"})
+
+
+def parse_args(argv=None) -> Args:
+    p = argparse.ArgumentParser(prog="train.py", description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    for f in fields(Args):
+        flag = "--" + f.name.replace("_", "-")
+        if f.type == "bool":
+            p.add_argument(flag, default=f.default, action=argparse.BooleanOptionalAction, help=f.metadata["help"])
+        else:
+            kind = int if "int" in str(f.type) else str
+            p.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"])
+    return Args(**vars(p.parse_args(argv)))
+
+
+def _plain(value):
+    """YAML/JSON-safe: tuples as lists."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def resolve(args: Args) -> dict:
+    """The run's complete configuration, checked; for --resume the saved one (with a new
+    --timesteps total or --device if given)."""
+    import yaml
+
+    if args.resume:
+        run_dir = Path(args.resume)
+        if not (run_dir / "config.yaml").exists():
+            raise UserError(f"--resume {args.resume!r} has no config.yaml; give the folder a train.py run wrote")
+        run = yaml.safe_load((run_dir / "config.yaml").read_text())
+        if args.timesteps is not None:
+            run["timesteps"] = args.timesteps
+        if args.device != "auto":
+            run["device"] = args.device
+        run["hyperparams"] = PPOConfig.from_dict(run["hyperparams"]).to_dict()  # checked again
+        return run
+    check_env_id(args.env)
+    cfg = PPOConfig.from_file(args.config, args.env).override(n_envs=args.n_envs, n_timesteps=args.timesteps)
+    env_kwargs = {**parse_env_kwargs(cfg.env_kwargs), **parse_env_kwargs(args.env_kwargs)}
+    if args.device not in ("auto", "cpu", "cuda") and not args.device.startswith("cuda:"):
+        raise UserError(f"--device {args.device!r}: use auto, cpu or cuda")
+    for name in ("checkpoint_every", "eval_episodes"):
+        if getattr(args, name) < 1:
+            raise UserError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = args.out or f"runs/{args.env.split('/')[-1]}-s{args.seed}-{stamp}"
+    if Path(out).exists() and any(Path(out).iterdir()):
+        raise UserError(f"--out {out!r} exists and is not empty; continue it with --resume {out} or pick another folder")
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import drop_env
+
+    return {
+        "env": args.env, "env_kwargs": _plain(env_kwargs), "timesteps": cfg.n_timesteps, "seed": args.seed,
+        "out": out, "device": args.device, "checkpoint_every": args.checkpoint_every,
+        "eval_episodes": args.eval_episodes, "config_file": args.config,
+        "hyperparams": _plain(cfg.to_dict()), "command": " ".join(sys.argv),
+        "versions": {"python": platform.python_version(), "drop_env": getattr(drop_env, "__version__", "0.1.0"),
+                     "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
+                     "torch": str(torch.__version__)},
+    }
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        run = resolve(args)
+        env_kwargs = parse_env_kwargs(run["env_kwargs"])
+        cfg = PPOConfig.from_dict(run["hyperparams"])
+        # fail on a bad keyword now, before anything is written
+        venv = make_vec_env(run["env"], cfg.n_envs, run["seed"], env_kwargs)
+    except UserError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return train(run, cfg, venv, env_kwargs, progress=args.progress, resume=bool(args.resume))
+
+
+def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, resume: bool) -> int:
+    import torch
+    import yaml
+
+    from agents import ppo
+    from agents.curves import plot_runs
+    from agents.evaluate import evaluate
+
+    run_dir = Path(run["out"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    device = "cuda" if run["device"] == "auto" and torch.cuda.is_available() else run["device"]
+    device = "cpu" if device == "auto" else device
+    if device == "cpu":
+        torch.set_num_threads(1)  # a 64x64 MLP gains nothing from threads that fight the kernel's
+    tb = str(run_dir / "tb")
+    total = int(run["timesteps"])
+    ckpt = ppo.latest_checkpoint(run_dir) if resume else None
+    if ckpt is not None:
+        venv.close()  # the checkpoint holds the env as it was
+        model, episodes, state = ppo.load_checkpoint(ckpt, device, tb)
+        wall_before = state["wall_s"]
+        print(f"resuming {run_dir} from {ckpt.name}: {model.num_timesteps} of {total} steps done", file=sys.stderr)
+    else:
+        if resume:
+            print(f"{run_dir} has no checkpoint yet; starting it from step 0", file=sys.stderr)
+        model = ppo.build_model(cfg, ppo.wrap_env(venv, cfg), run["seed"], device, tb)
+        episodes, wall_before = [], 0.0
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
+    t0 = time.perf_counter()
+    every = -(-run["checkpoint_every"] // cfg.rollout_steps) * cfg.rollout_steps
+    callback = ppo.TrainingCallback(run_dir, total, every, episodes,
+                                    lambda: {"wall_s": wall_before + time.perf_counter() - t0, "total": total},
+                                    progress=progress)
+    # SIGTERM (a kill from a scheduler) ends the run like Ctrl-C: the last checkpoint stands
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    remaining = max(0, total - model.num_timesteps)
+    try:
+        if remaining:
+            model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=False,
+                        tb_log_name="PPO", progress_bar=False)
+    except KeyboardInterrupt:
+        last = ppo.latest_checkpoint(run_dir)
+        where = f"its last checkpoint ({last.name})" if last else "step 0 (no checkpoint yet)"
+        print(f"\ninterrupted at step {model.num_timesteps}; python train.py --resume {run_dir} continues "
+              f"from {where}", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    wall = wall_before + time.perf_counter() - t0
+    # the end is a checkpoint too, so --resume --timesteps <more> extends a finished run
+    ppo.save_checkpoint(run_dir, model, episodes, {"wall_s": wall, "total": total})
+    ppo.save_final(run_dir, model)
+    ppo.write_episodes(run_dir / "episodes.csv", episodes)
+    plot_runs({"PPO": [episodes]}, run_dir / "learning_curve.png", f"{run['env']} seed {run['seed']}")
+    policy = ppo.PPOPolicy(model, model.get_vec_normalize_env())
+    result = evaluate(run["env"], [policy], run["eval_episodes"], env_kwargs, progress=progress)
+    (run_dir / "eval.json").write_text(json.dumps(result, indent=2))
+    summary = {"env": run["env"], "seed": run["seed"], "timesteps": model.num_timesteps, "wall_s": wall,
+               "env_steps_per_s": model.num_timesteps / wall if wall > 0 else None,
+               "episodes": len(episodes), "eval_mean": result["mean"], "eval_std": result["std"],
+               "eval_iqm": result["iqm"], "device": device}
+    (run_dir / "train.json").write_text(json.dumps(summary, indent=2))
+    model.get_env().close()
+    print(f"{run['env']} seed {run['seed']}: {model.num_timesteps} steps in {wall:.0f} s "
+          f"({summary['env_steps_per_s']:.0f} env steps/s); eval return {result['mean']:.2f} ± {result['std']:.2f} "
+          f"(IQM {result['iqm']:.2f}, {result['episodes']} episodes) -> {run_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
