@@ -1,0 +1,127 @@
+"""agents/: evaluation statistics on known numbers, argument parsing, hyperparameter
+files, and every baseline run on short episodes."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from agents import baselines
+from agents.env_factory import UserError, check_env_id, parse_env_kwargs
+from agents.evaluate import evaluate, iqm, main as evaluate_main, run_episodes, summarize
+from agents.hyperparams import DEFAULT_FILE, PPOConfig
+
+# Short episodes: 10 control intervals of 0.1 (100 substeps, a multiple of both tasks'
+# sample_every), so a baseline's whole evaluation is a few thousand substeps per member.
+SHORT = {"control_interval": 0.1, "max_episode_steps": 10}
+LOCK, POLY = "drop_env/DropLocking-v0", "drop_env/DropPolygon-v0"
+
+
+def test_iqm_is_the_mean_of_the_middle_half():
+    assert iqm([1, 2, 3, 4, 5, 6, 7, 100]) == 4.5  # 3, 4, 5, 6 remain
+    assert iqm([[8, 1], [7, 2], [3, 6], [5, 4]]) == 4.5  # order and shape do not matter
+
+
+def test_summarize_known_numbers():
+    s = summarize([[1, 2, 3, 4], [5, 6, 7, 100]])
+    assert s["mean"] == 16.0
+    assert s["iqm"] == 4.5
+    assert s["median"] == 4.5
+    assert s["seed_means"] == [2.5, 29.5]
+    assert s["seed_std"] == 13.5
+    assert s["std"] == pytest.approx(np.std([1, 2, 3, 4, 5, 6, 7, 100]), rel=1e-15)
+    assert (s["seeds"], s["episodes"], s["min"], s["max"]) == (2, 4, 1.0, 100.0)
+    with pytest.raises(ValueError, match="seeds, episodes"):
+        summarize([1.0, 2.0])
+
+
+def test_parse_env_kwargs_forms():
+    assert parse_env_kwargs('{"target_ratio": 4, "a_range": [0, 6]}') == {"target_ratio": 4, "a_range": (0, 6)}
+    assert parse_env_kwargs("target_ratio=4 control_cost=0.1,damping=relative a_range=[0, 6]") == {
+        "target_ratio": 4, "control_cost": 0.1, "damping": "relative", "a_range": (0, 6)}
+    assert parse_env_kwargs("") == {}
+    with pytest.raises(UserError, match="not valid JSON"):
+        parse_env_kwargs("{target_ratio: 4}")
+    with pytest.raises(UserError, match="'target_ratio' is not key=value"):
+        parse_env_kwargs("target_ratio")
+
+
+def test_unknown_env_id_names_the_registered_ones():
+    with pytest.raises(UserError, match=r"'drop_env/Nope-v0' is not a registered.*drop_env/DropLocking-v0"):
+        check_env_id("drop_env/Nope-v0")
+
+
+def test_hyperparameter_file_blocks_and_errors(tmp_path):
+    cfg = PPOConfig.from_file(DEFAULT_FILE, LOCK)
+    assert cfg.normalize == {"norm_obs": True, "norm_reward": False}
+    assert cfg.rollout_steps == cfg.n_steps * cfg.n_envs
+    assert "n_envs" not in cfg.ppo_kwargs() and cfg.ppo_kwargs()["gamma"] == cfg.gamma
+    # an id without a block of its own gets the default block
+    assert PPOConfig.from_file(DEFAULT_FILE, "CartPole-v1") == PPOConfig.from_dict(
+        {k: v for k, v in cfg.to_dict().items()})
+    bad = tmp_path / "bad.yml"
+    bad.write_text("drop_env/DropLocking-v0:\n  learning_rat: 0.001\n")
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['learning_rat'\]"):
+        PPOConfig.from_file(bad, LOCK)
+    with pytest.raises(ValueError, match="batch_size=4096 exceeds a rollout"):
+        PPOConfig(n_envs=2, n_steps=8, batch_size=4096)
+    with pytest.raises(ValueError, match="gamma=1.5"):
+        PPOConfig(gamma=1.5)
+
+
+def test_run_episodes_counts_each_member_once():
+    ep = run_episodes(LOCK, baselines.ConstantPolicy((0.0, 0.0)), 3, seed=5, env_kwargs=SHORT)
+    assert ep.lengths.tolist() == [10, 10, 10]
+    assert np.all(np.isfinite(ep.returns)) and not ep.blew_up.any()
+    # the return is the sum of the per-step rewards: at most 1 per step without a penalty
+    assert np.all(ep.returns <= 10.0) and np.all(ep.returns >= 0.0)
+
+
+def test_constant_forcing_maps_back_to_the_env_action():
+    # the env maps u in [-1, 1] linearly onto a_range (0, 8) and f_range (1, 2)
+    u = baselines.forcing_to_action(LOCK, 6.0, 1.25)
+    assert u.tolist() == [0.5, -0.5]
+    with pytest.raises(ValueError, match="a′=9.0 is outside"):
+        baselines.forcing_to_action(LOCK, 9.0, 1.5)
+
+
+def test_grid_search_returns_the_best_cell():
+    g = baselines.grid_search_constant(POLY, SHORT, na=2, nf=3)
+    assert g.a.tolist() == [0.0, 8.0] and g.f.tolist() == [1.0, 1.5, 2.0]
+    assert g.returns.shape == (2, 3)
+    i, j = np.unravel_index(np.argmax(g.returns), g.returns.shape)
+    assert (g.best_a, g.best_f, g.best_return) == (g.a[i], g.f[j], g.returns[i, j])
+
+
+def test_every_baseline_evaluates():
+    policies = [baselines.RandomPolicy(), baselines.ConstantPolicy.from_forcing(LOCK, 4.0, 1.5),
+                baselines.SweepHoldController(dwell=2, patience=1)]
+    for p in policies:
+        r = evaluate(LOCK, [p, p], 2, SHORT)
+        assert (r["seeds"], r["episodes"], r["mean_length"]) == (2, 2, 10.0)
+        assert np.array(r["returns"]).shape == (2, 2)
+        assert r["policy"] == p.name
+
+
+def test_sweep_hold_moves_on_when_the_score_stays_low_and_holds_when_high():
+    c = baselines.SweepHoldController(a_levels=(0.0,), f_levels=(-1.0, 0.0, 1.0), dwell=2, patience=1, threshold=0.5)
+    c.start(2)
+    first = c.act(None, {}).copy()
+    assert first.tolist() == [[0.0, -1.0], [0.0, -1.0]]
+    low_high = {"reward_task": np.array([0.0, 0.9])}
+    c.act(None, low_high)                        # one step at the first candidate: stay (dwell 2)
+    u = c.act(None, low_high)                    # dwell reached: member 0 moves, member 1 holds
+    assert u.tolist() == [[0.0, 0.0], [0.0, -1.0]]
+
+
+def test_evaluate_command_writes_json(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    rc = evaluate_main(["--env", LOCK, "--policy", "constant:4,1.5", "--episodes", "2", "--seeds", "1",
+                        "--env-kwargs", json.dumps(SHORT), "--json", str(out)])
+    assert rc == 0
+    r = json.loads(out.read_text())
+    assert r["policy"] == "constant" and len(r["returns"]) == 1 and len(r["returns"][0]) == 2
+    assert "IQM" in capsys.readouterr().out
+    assert evaluate_main(["--env", "drop_env/Nope-v0"]) == 2
+    assert "is not a registered" in capsys.readouterr().err
