@@ -159,8 +159,6 @@ def test_stopped_members_stay_frozen_while_the_others_go_on():
     assert np.array_equal(others.state.positions, second.state.positions[[0, 2]])
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug: a member stopped in an earlier call records energy 0.0 "
-                   "(both kernels start last_energy at zero and only set it for running members)")
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_frozen_member_records_its_energy_in_later_calls(backend):
     # A stopped member 'repeats its last good state' (Rollout): its energy too.
@@ -172,8 +170,6 @@ def test_frozen_member_records_its_energy_in_later_calls(backend):
     np.testing.assert_allclose(second.record["energy"][1], e, rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug: sample_steps of a member stopped in an earlier call restart "
-                   "from its frozen step, so they run backwards across calls and differ from one long call")
 def test_frozen_member_sample_steps_do_not_depend_on_where_a_run_is_cut():
     k, st, a, f, first = _split_batch()
     second = k.advance(first.state, 40, a, f)

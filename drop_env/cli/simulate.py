@@ -198,7 +198,7 @@ def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float 
             done += m
             bar.update(m * every)
     # A member that stopped repeats its last good state; keep only the genuine samples.
-    keep = np.flatnonzero(steps[:done + 1] <= state.step[0])
+    keep = np.flatnonzero(np.r_[True, np.diff(steps[:done + 1]) > 0])
     out = {name: rec[name][keep] for name in scene.record}
     out.update(
         steps=steps[keep], times=steps[keep] * scene.dt,

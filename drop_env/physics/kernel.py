@@ -113,7 +113,9 @@ class Kernel:
         n_samples = n_steps // every if self.scene.record else 0
         record = {name: self._buffer(name, B, n_samples) for name in self.scene.record}
         self._advance(out, int(n_steps), a, 2 * np.pi * f, record)
-        steps = start[:, None] + every * np.arange(1, n_samples + 1)[None, :]
+        # A stopped member's samples repeat its frozen state, and say so: they carry the
+        # substep of that state, whichever call the member stopped in.
+        steps = np.minimum(start[:, None] + every * np.arange(1, n_samples + 1)[None, :], out.step[:, None])
         return Rollout(out, record, steps if self.scene.record else None)
 
     def _buffer(self, name: str, B: int, T: int) -> np.ndarray:

@@ -64,7 +64,8 @@ class Rollout:
     second: ``positions``/``velocities`` (B, T, N, 2), ``energy``/``phase`` (B, T).
     Samples are the states after every ``record_every`` substeps; ``sample_steps``
     (B, T) gives the substep count of each. A member that stopped repeats its last
-    good state from then on (its ``status`` says so).
+    good state from then on, and those samples carry that state's substep count (its
+    ``status`` says why it stopped).
     """
 
     state: State

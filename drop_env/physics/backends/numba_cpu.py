@@ -4,7 +4,7 @@ A chunk of L members is held as one array q of shape (4, N, L): x, y, vx, vy of 
 mass, the members contiguous. Every per-spring operation then runs over L contiguous
 members and vectorises; the derivative of q is (vx, vy, ax, ay), so a Runge-Kutta stage
 is one array of the same shape and the tableau combinations are flat loops. The batch is
-cut into chunks run in parallel (prange), each keeping its state in cache for all n
+cut into chunks run in parallel threads, each keeping its state in cache for all n
 substeps of a call, so Python is crossed once per call. A single member (L = 1) takes a
 plain loop over springs instead, which avoids setting up a vector loop per spring.
 
@@ -16,9 +16,10 @@ law, the forcing, each record.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import literally, njit
 
 from ..kernel import Kernel
 from ..stability import COMPRESSED, ENERGY, NONFINITE, OK
@@ -32,62 +33,55 @@ TWO_PI = 2.0 * math.pi
 _jit = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 
 
+def _noalias_option() -> dict:
+    """``noalias=True`` where this numba can take it.
+
+    Without it LLVM cannot know that the state and its derivative are different arrays,
+    and guards the vector loop over members with some fifteen run-time overlap checks,
+    paid once per spring: that halved the speed of a chunk of 32 members. numba has the
+    flag (its parallel backend sets it) but does not expose it to ``@njit``; this maps it.
+    A numba without it runs the same code, only slower.
+    """
+    try:
+        from numba.core import cpu, options
+
+        if not hasattr(cpu.CPUTargetOptions, "noalias"):
+            cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
+        return {"noalias": True}
+    except (ImportError, AttributeError):
+        return {}
+
+
+LAWS = {"none": 0, "axial": 1, "relative": 2, "paper-eq7": 3}
+
+
 @njit(inline="always", **_jit)
-def _spring_none(q, i, j, l, ir0, r02, b):
-    """Force (fx, fy) of one spring on its first mass i, with d·d and 1/Δ for the check."""
+def _spring(law, q, i, j, l, ir0, r02, b):
+    """Force (fx, fy) of one spring on its first mass i, with d·d and 1/Δ for the check.
+    ``law`` is a compile-time constant (see ``_run_chunks``): only its branch is built."""
     dx = q[0, j, l] - q[0, i, l]
     dy = q[1, j, l] - q[1, i, l]
     d2 = dx * dx + dy * dy
     inv_d = 1.0 / math.sqrt(d2)
     c = ir0 - r02 * inv_d * inv_d * inv_d
+    if law == 1:
+        rate = ((q[2, j, l] - q[2, i, l]) * dx + (q[3, j, l] - q[3, i, l]) * dy) * inv_d  # dΔ/dt
+        return (c + b * rate * rate * rate * inv_d) * dx, (c + b * rate * rate * rate * inv_d) * dy, d2, inv_d
+    if law == 2:
+        dvx = q[2, j, l] - q[2, i, l]
+        dvy = q[3, j, l] - q[3, i, l]
+        w = b * (dvx * dvx + dvy * dvy)
+        return c * dx + w * dvx, c * dy + w * dvy, d2, inv_d
+    if law == 3:
+        dvx = q[2, j, l] - q[2, i, l]
+        dvy = q[3, j, l] - q[3, i, l]
+        s2 = dvx * dvx + dvy * dvy
+        c += b * s2 * math.sqrt(s2) * inv_d
     return c * dx, c * dy, d2, inv_d
 
 
 @njit(inline="always", **_jit)
-def _spring_axial(q, i, j, l, ir0, r02, b):
-    dx = q[0, j, l] - q[0, i, l]
-    dy = q[1, j, l] - q[1, i, l]
-    d2 = dx * dx + dy * dy
-    inv_d = 1.0 / math.sqrt(d2)
-    rate = ((q[2, j, l] - q[2, i, l]) * dx + (q[3, j, l] - q[3, i, l]) * dy) * inv_d  # dΔ/dt
-    c = ir0 - r02 * inv_d * inv_d * inv_d + b * rate * rate * rate * inv_d
-    return c * dx, c * dy, d2, inv_d
-
-
-@njit(inline="always", **_jit)
-def _spring_relative(q, i, j, l, ir0, r02, b):
-    dx = q[0, j, l] - q[0, i, l]
-    dy = q[1, j, l] - q[1, i, l]
-    dvx = q[2, j, l] - q[2, i, l]
-    dvy = q[3, j, l] - q[3, i, l]
-    d2 = dx * dx + dy * dy
-    inv_d = 1.0 / math.sqrt(d2)
-    c = ir0 - r02 * inv_d * inv_d * inv_d
-    w = b * (dvx * dvx + dvy * dvy)
-    return c * dx + w * dvx, c * dy + w * dvy, d2, inv_d
-
-
-@njit(inline="always", **_jit)
-def _spring_paper_eq7(q, i, j, l, ir0, r02, b):
-    dx = q[0, j, l] - q[0, i, l]
-    dy = q[1, j, l] - q[1, i, l]
-    dvx = q[2, j, l] - q[2, i, l]
-    dvy = q[3, j, l] - q[3, i, l]
-    d2 = dx * dx + dy * dy
-    inv_d = 1.0 / math.sqrt(d2)
-    s2 = dvx * dvx + dvy * dvy
-    c = ir0 - r02 * inv_d * inv_d * inv_d + b * s2 * math.sqrt(s2) * inv_d
-    return c * dx, c * dy, d2, inv_d
-
-
-# The damping law is chosen by passing one of these to the kernel: numba compiles (and
-# caches) one kernel per law, so no law's branch sits inside the loops.
-SPRINGS = {"none": _spring_none, "axial": _spring_axial, "relative": _spring_relative,
-           "paper-eq7": _spring_paper_eq7}
-
-
-@njit(inline="always", **_jit)
-def _spring_check(d2, inv_d, r0, ir0, min_lam, pot):
+def _checked(d2, inv_d, r0, ir0, min_lam, pot):
     """Smallest stretch so far and the potential energy with this spring added."""
     lam = d2 * inv_d * ir0
     return min(min_lam, lam), pot + r0 * (0.5 * lam * lam + r0 * inv_d - 1.5)
@@ -103,12 +97,14 @@ def _push_out(q, dq, n, l, s):
     dq[3, n, l] += g * y
 
 
-@njit(**_jit)
-def _derivative(spring, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forcing, check, min_lam, pot,
+@njit(**_jit, **_noalias_option())
+def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forcing, min_lam, pot,
                 sin_amp):
     """dq = (vx, vy, ax, ay) at state q (4, N, L) and forcing phases ph (L,); with
-    ``check`` also each member's smallest stretch and potential energy. ``sin_amp`` is
-    scratch space (L,)."""
+    ``check`` also each member's smallest stretch and potential energy. ``law`` and
+    ``check`` are compile-time constants, so no branch on them sits in the loops. ``sin_amp`` is
+    scratch space (L,). No array written here may share memory with another argument
+    (compiled with noalias)."""
     _, N, L = q.shape
     # Flat loops: a loop over members inside a loop over masses costs a vector-loop
     # set-up per mass, which dominates when there is one member.
@@ -125,9 +121,9 @@ def _derivative(spring, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forci
             j = ej[e]
             r0 = rest[e]
             ir0 = irest[e]
-            fx, fy, d2, inv_d = spring(q, i, j, 0, ir0, r0 * r0, b)
+            fx, fy, d2, inv_d = _spring(law, q, i, j, 0, ir0, r0 * r0, b)
             if check:
-                min_lam[0], pot[0] = _spring_check(d2, inv_d, r0, ir0, min_lam[0], pot[0])
+                min_lam[0], pot[0] = _checked(d2, inv_d, r0, ir0, min_lam[0], pot[0])
             dq[2, i, 0] += fx
             dq[3, i, 0] += fy
             dq[2, j, 0] -= fx
@@ -140,9 +136,9 @@ def _derivative(spring, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forci
             ir0 = irest[e]
             r02 = r0 * r0
             for l in range(L):
-                fx, fy, d2, inv_d = spring(q, i, j, l, ir0, r02, b)
+                fx, fy, d2, inv_d = _spring(law, q, i, j, l, ir0, r02, b)
                 if check:
-                    min_lam[l], pot[l] = _spring_check(d2, inv_d, r0, ir0, min_lam[l], pot[l])
+                    min_lam[l], pot[l] = _checked(d2, inv_d, r0, ir0, min_lam[l], pot[l])
                 dq[2, i, l] += fx
                 dq[3, i, l] += fy
                 dq[2, j, l] -= fx
@@ -175,7 +171,7 @@ def _failure(energy, min_lam, energy_ref, min_stretch, max_growth):
 
 
 @njit(**_jit)
-def _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega, b0, L, n_steps, h,
+def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b0, L, n_steps, h,
                ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc,
                min_stretch, max_growth, every, rec, RQ, RE, RP):
     N = Q.shape[1]
@@ -202,8 +198,8 @@ def _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega
         # also checks that state, so the check costs almost nothing.
         min_lam[:] = np.inf
         pot[:] = 0.0
-        _derivative(spring, cur, k[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
-                    True, min_lam, pot, kin)
+        _derivative(law, True, cur, k[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
+                    min_lam, pot, kin)
         kin[:] = 0.0
         flat_v = cur.reshape(size)[size // 2:]
         if L == 1:
@@ -215,6 +211,11 @@ def _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega
                     for l in range(L):
                         kin[l] += 0.5 * cur[c, n, l] * cur[c, n, l]
         for l in range(L):
+            if s == 0:
+                # Members stopped in an earlier call hold their last good state: its energy
+                # is what their samples repeat (a state that is bad from the start has none).
+                e0 = kin[l] + pot[l]
+                last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
             if not alive[l]:
                 continue
             code = _failure(kin[l] + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
@@ -257,8 +258,8 @@ def _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega
                         flat_stage[z] += w * flat_k[z]
             for l in range(L):
                 sph[l] = ph[l] + tc[st] * h * lane_omega[l]
-            _derivative(spring, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
-                        forcing, False, min_lam, pot, kin)
+            _derivative(law, False, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+                        forcing, min_lam, pot, kin)
 
         # The new state goes into the buffer of the previous one, then the two swap.
         flat_prev = prev.reshape(size)
@@ -283,17 +284,20 @@ def _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega
     phase[b0:b0 + L] = ph
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def _run(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega, n_steps, h,
-         ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc, min_stretch, max_growth,
-         every, rec, RQ, RE, RP, chunk):
+@njit(**_jit)
+def _run_chunks(law, Q, phase, step, status, fail_step, energy_ref, amp,
+                omega, n_steps, h, ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc,
+                min_stretch, max_growth, every, rec, RQ, RE, RP, chunk, first, last):
+    """Chunks first..last-1 of the batch, one after the other (one thread's share)."""
+    # One compiled (and cached) kernel per damping law: the law becomes a constant.
+    literally(law)
     B = Q.shape[2]
-    n_chunks = (B + chunk - 1) // chunk
-    for c in prange(n_chunks):
+    for c in range(first, last):
         b0 = c * chunk
-        _run_chunk(spring, Q, phase, step, status, fail_step, energy_ref, amp, omega, b0,
-                   min(chunk, B - b0), n_steps, h, ei, ej, rest, irest, fixed_idx, b,
-                   forcing, ta, tb, tc, min_stretch, max_growth, every, rec, RQ, RE, RP)
+        _run_chunk(law, Q, phase, step, status, fail_step, energy_ref,
+                   amp, omega, b0, min(chunk, B - b0), n_steps, h, ei, ej, rest, irest,
+                   fixed_idx, b, forcing, ta, tb, tc, min_stretch, max_growth, every, rec,
+                   RQ, RE, RP)
 
 
 def matching_order(edges: np.ndarray) -> np.ndarray:
@@ -315,21 +319,38 @@ def matching_order(edges: np.ndarray) -> np.ndarray:
     return np.lexsort((edges[:, 1], edges[:, 0], colour))
 
 
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    if workers not in _POOLS:
+        _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="drop_env-kernel")
+    return _POOLS[workers]
+
+
 def _chunk_size(batch: int, threads: int, cap: int) -> int:
     """Members per chunk: every thread busy, but no chunk wider than ``cap``."""
     return max(1, min(cap, -(-batch // threads)))
 
 
 class NumbaKernel(Kernel):
-    """Parallel over chunks of at most ``chunk`` members, one chunk per thread at a time."""
+    """Parallel over chunks of at most ``chunk`` members on ``threads`` threads (default:
+    every core numba sees, ``numba.get_num_threads()`` at each call).
+
+    The threads are Python threads running nogil numba code on disjoint chunks; numba's
+    prange would not keep the damping law a compile-time constant (``literally``).
+    """
 
     backend = "numba"
 
-    def __init__(self, scene, chunk: int = CHUNK):
+    def __init__(self, scene, chunk: int = CHUNK, threads: int | None = None):
         super().__init__(scene)
         if not (isinstance(chunk, int) and chunk >= 1):
             raise ValueError(f"chunk={chunk!r} must be an integer >= 1")
+        if threads is not None and not (isinstance(threads, int) and threads >= 1):
+            raise ValueError(f"threads={threads!r} must be an integer >= 1 or None (all cores)")
         self.chunk = chunk
+        self.threads = threads
         net = self.network
         order = matching_order(net.edges)
         # Unsigned indices: numba then skips the negative-index wraparound, which would
@@ -339,7 +360,7 @@ class NumbaKernel(Kernel):
         self._rest = np.ascontiguousarray(net.rest_lengths[order], dtype=float)
         self._irest = 1.0 / self._rest
         self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
-        self._spring = SPRINGS[scene.damping]
+        self._law = LAWS[scene.damping]
         tab = self.tableau
         self._tab = tuple(np.ascontiguousarray(t) for t in (tab.a, tab.b, tab.c))
         self._max_growth = scene.stability.max_energy_growth * int((~net.fixed).sum())
@@ -355,12 +376,20 @@ class NumbaKernel(Kernel):
         RQ = np.empty((T, 4, self.network.n_masses, B) if rec[0] or rec[1] else (0, 4, 0, 0))
         RE = np.empty((T, B) if rec[2] else (0, 0))
         RP = np.empty((T, B) if rec[3] else (0, 0))
-        chunk = _chunk_size(B, numba.get_num_threads(), self.chunk)
-        _run(self._spring, Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref,
-             np.ascontiguousarray(a), np.ascontiguousarray(omega), n_steps, sc.dt,
-             self._ei, self._ej, self._rest, self._irest, self._fixed, float(sc.b),
-             bool(sc.forcing), *self._tab, sc.stability.min_stretch, self._max_growth,
-             sc.record_every, rec, RQ, RE, RP, chunk)
+        threads = self.threads or numba.get_num_threads()
+        chunk = _chunk_size(B, threads, self.chunk)
+        n_chunks = -(-B // chunk)
+        args = (self._law, Q, st.phase, st.step, st.status, st.fail_step,
+                st.energy_ref, np.ascontiguousarray(a), np.ascontiguousarray(omega), n_steps, sc.dt,
+                self._ei, self._ej, self._rest, self._irest, self._fixed, float(sc.b),
+                bool(sc.forcing), *self._tab, sc.stability.min_stretch, self._max_growth,
+                sc.record_every, rec, RQ, RE, RP, chunk)
+        workers = min(threads, n_chunks)
+        if workers == 1:
+            _run_chunks(*args, 0, n_chunks)
+        else:
+            bounds = np.linspace(0, n_chunks, workers + 1).round().astype(int)
+            list(_pool(workers).map(lambda k: _run_chunks(*args, bounds[k], bounds[k + 1]), range(workers)))
         qt = Q.transpose(2, 1, 0)  # (B, N, 4)
         st.positions[...] = qt[..., 0:2]
         st.velocities[...] = qt[..., 2:4]

@@ -41,9 +41,12 @@ class NumpyKernel(Kernel):
 
         x, v, ph = st.positions, st.velocities, st.phase
         prev = (x.copy(), v.copy(), ph.copy())
-        last_energy = np.zeros(st.batch_size)
         for s in range(n_steps + 1):
             code, energy = self._check(x, v, st.energy_ref)
+            if s == 0:
+                # Members stopped in an earlier call hold their last good state: its energy
+                # is what their samples repeat (a state that is bad from the start has none).
+                last_energy = np.where(np.isfinite(energy), energy, st.energy_ref)
             new_fail = (st.status == OK) & (code != OK)
             st.status[new_fail] = code[new_fail]
             st.fail_step[new_fail] = st.step[new_fail]
