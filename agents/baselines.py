@@ -8,8 +8,8 @@ vector env's info of the last step (empty after reset).
 - :class:`ConstantPolicy`: one action held for the whole episode; :func:`grid_search_constant`
   finds the best one on a grid over the action box, all cells in ONE vector env.
 - :class:`SweepHoldController`: a hand-made feedback rule: sweep f′ at a few amplitudes,
-  dwell at each forcing, and hold it while the measured task score in ``info``
-  (the lock score or the polygon share) stays above a threshold.
+  dwell at each forcing, wait while the measured task score in ``info`` (the lock score
+  or the polygon share) is rising, and hold the forcing while the score stays high.
 """
 from __future__ import annotations
 
@@ -127,18 +127,22 @@ class SweepHoldController:
     """Sweep the forcing and hold what works, from the task score the env reports.
 
     The candidates are every f′ of ``f_levels`` at each a′ of ``a_levels`` (action units,
-    in that order). A member stays at a candidate at least ``dwell`` steps (the response
-    and the locking window need a few control intervals to settle), then moves on to the
-    next (cyclically) once ``info["reward_task"]`` (the lock score / polygon share) has
-    been below ``threshold`` for ``patience`` consecutive steps; while the score stays
-    above it, the member holds. No knowledge of the env's regime map is built in.
+    in that order; the default raises a′ from weak to strong, as an experimenter would,
+    through a′ = 2, 4, 6, 8 at f′ = 1, 1.25, 1.5, 1.75, 2 for the default ranges;
+    :meth:`strong_first` reverses the amplitudes). With s = ``info["reward_task"]`` (the
+    lock score / polygon share) a member stays at a candidate at least ``dwell`` steps,
+    holds it while s >= ``threshold``, keeps waiting while s is still rising (by more
+    than ``min_gain`` within the last ``patience`` steps: a response building up through
+    the switch-on transient), and moves on to the next candidate (cyclically) otherwise.
+    No knowledge of the env's regime map is built in.
     """
 
-    a_levels: tuple[float, ...] = (-0.5, 0.0, 0.5)
-    f_levels: tuple[float, ...] = (-1.0, -0.6, -0.2, 0.2, 0.6, 1.0)
-    dwell: int = 8
-    patience: int = 3
+    a_levels: tuple[float, ...] = (-0.5, 0.0, 0.5, 1.0)
+    f_levels: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.5, 1.0)
+    dwell: int = 6
+    patience: int = 6
     threshold: float = 0.5
+    min_gain: float = 0.01
     name: str = "sweep-hold"
     candidates: np.ndarray = field(init=False, repr=False)
 
@@ -150,18 +154,25 @@ class SweepHoldController:
             raise ValueError(f"dwell={self.dwell!r} and patience={self.patience!r} must be integers >= 1")
         self.candidates = np.array([(a, f) for a in self.a_levels for f in self.f_levels], np.float32)
 
+    @classmethod
+    def strong_first(cls, **kwargs) -> "SweepHoldController":
+        """The sweep from the strongest amplitude down."""
+        return cls(a_levels=tuple(reversed(cls.a_levels)), name="sweep-hold-down", **kwargs)
+
     def start(self, n: int, env=None) -> None:
         self._index = np.zeros(n, np.int64)
         self._here = np.zeros(n, np.int64)
-        self._low = np.zeros(n, np.int64)
+        self._best = np.zeros(n)
+        self._stall = np.zeros(n, np.int64)
 
     def act(self, obs, info) -> np.ndarray:
         if info and "reward_task" in info:
             score = np.asarray(info["reward_task"], float)
             self._here += 1
-            self._low = np.where(score >= self.threshold, 0, self._low + 1)
-            move = (self._here >= self.dwell) & (self._low >= self.patience)
+            rising = score > self._best + self.min_gain
+            self._best = np.maximum(self._best, score)
+            self._stall = np.where(rising, 0, self._stall + 1)
+            move = (self._here >= self.dwell) & (score < self.threshold) & (self._stall >= self.patience)
             self._index = np.where(move, (self._index + 1) % len(self.candidates), self._index)
-            self._here[move] = 0
-            self._low[move] = 0
+            self._here[move], self._best[move], self._stall[move] = 0, 0.0, 0
         return self.candidates[self._index]

@@ -42,10 +42,14 @@ def plot_runs(runs: dict[str, list[list[dict]]], path: str | Path, title: str, b
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # bins that no seed reached stay NaN
             mean, lo, hi = np.nanmean(curves, 0), np.nanmin(curves, 0), np.nanmax(curves, 0)
-        line, = ax.plot(centres, mean, marker="o", ms=3, label=f"{label} (mean of {len(seeds)})"
+        ok = np.isfinite(mean)  # join the bins that hold episodes
+        line, = ax.plot(centres[ok], mean[ok], marker="o", ms=3, label=f"{label} (mean of {len(seeds)})"
                         if len(seeds) > 1 else label)
         if len(seeds) > 1:
-            ax.fill_between(centres, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+            ax.fill_between(centres[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.2, lw=0)
+        else:  # one run: its episodes too
+            ax.plot([e["timesteps"] for e in seeds[0]], [e["return"] for e in seeds[0]], ".",
+                    color=line.get_color(), alpha=0.25, ms=3)
     styles = iter(["--", ":", "-.", (0, (5, 1)), (0, (1, 3))])
     for label, value in (references or {}).items():
         ax.axhline(value, color="0.3", ls=next(styles, "--"), lw=1.2, label=label)

@@ -44,6 +44,8 @@ class PPOConfig:
     ent_coef: float = 0.0
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
+    use_sde: bool = False
+    sde_sample_freq: int = -1
     policy_kwargs: dict = field(default_factory=dict)
     normalize: dict | bool = False
     env_kwargs: dict = field(default_factory=dict)

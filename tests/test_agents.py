@@ -104,15 +104,16 @@ def test_every_baseline_evaluates():
         assert r["policy"] == p.name
 
 
-def test_sweep_hold_moves_on_when_the_score_stays_low_and_holds_when_high():
+def test_sweep_hold_moves_on_when_the_score_stays_low_and_holds_when_high_or_rising():
     c = baselines.SweepHoldController(a_levels=(0.0,), f_levels=(-1.0, 0.0, 1.0), dwell=2, patience=1, threshold=0.5)
-    c.start(2)
-    first = c.act(None, {}).copy()
-    assert first.tolist() == [[0.0, -1.0], [0.0, -1.0]]
-    low_high = {"reward_task": np.array([0.0, 0.9])}
-    c.act(None, low_high)                        # one step at the first candidate: stay (dwell 2)
-    u = c.act(None, low_high)                    # dwell reached: member 0 moves, member 1 holds
-    assert u.tolist() == [[0.0, 0.0], [0.0, -1.0]]
+    c.start(3)
+    assert c.act(None, {}).tolist() == [[0.0, -1.0]] * 3
+    c.act(None, {"reward_task": np.array([0.0, 0.9, 0.1])})  # one step at the first candidate: stay (dwell 2)
+    u = c.act(None, {"reward_task": np.array([0.0, 0.9, 0.2])})
+    # dwell reached: member 0 (flat, low) moves on, 1 (high) holds, 2 (low but rising) waits
+    assert u.tolist() == [[0.0, 0.0], [0.0, -1.0], [0.0, -1.0]]
+    u = c.act(None, {"reward_task": np.array([0.0, 0.9, 0.2])})  # member 2 stalls: it moves on too
+    assert u.tolist() == [[0.0, 0.0], [0.0, -1.0], [0.0, 0.0]]
 
 
 def test_evaluate_command_writes_json(tmp_path, capsys):
