@@ -1,0 +1,281 @@
+"""The runs behind docs/BASELINES.md, cached, and the document and its figures.
+
+    python -m agents.results                  # run what is missing, then write the report
+    python -m agents.results --report-only    # rewrite docs/BASELINES.md from the cache
+
+For each env id at its default target: the best constant forcing by grid search (on
+training seeds), then random, best constant, sweep-hold and PPO (``--seeds`` runs of
+train.py, one per seed) scored by agents.evaluate on the same evaluation episodes; then a
+small tuning sweep of PPO on the first id (one seed per variant). Every result is a JSON
+(or a train.py run folder) under ``--cache``; a rerun skips what exists and resumes an
+interrupted training, so the whole job can be stopped and restarted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from .hyperparams import DEFAULT_FILE
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "BASELINES.md"
+FIGURES = ROOT / "docs" / "figures"
+IDS = ("drop_env/DropLocking-v0", "drop_env/DropPolygon-v0")
+BASELINES = ("random", "best-constant", "sweep-hold", "sweep-hold-down")
+# The tuning sweep: each variant changes one thing of the default block (seed 0 of the
+# main runs is the "default" variant).
+SWEEP = {
+    # the reward of a forcing comes only after the response settles (tens of steps): a
+    # longer horizon, and exploration that holds an action for longer, may matter
+    "gamma 0.99": {"gamma": 0.99},
+    "gSDE exploration": {"use_sde": True, "sde_sample_freq": -1},
+    "log_std_init -1": {"policy_kwargs": {"net_arch": [64, 64], "log_std_init": -1.0}},
+}
+
+
+def log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def short(env_id: str) -> str:
+    return env_id.split("/")[-1]
+
+
+def cached(path: Path, compute):
+    if path.exists():
+        return json.loads(path.read_text())
+    t0 = time.perf_counter()
+    value = compute()
+    value["seconds"] = time.perf_counter() - t0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(value, indent=2))
+    return value
+
+
+def train_run(run_dir: Path, env_id: str, seed: int, timesteps: int | None, episodes: int,
+              config: Path = DEFAULT_FILE) -> dict:
+    """A train.py run in a subprocess (its own process: wall time as a user sees it)."""
+    if (run_dir / "train.json").exists():
+        return json.loads((run_dir / "train.json").read_text())
+    cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress"]
+    if (run_dir / "config.yaml").exists():
+        cmd += ["--resume", str(run_dir)]
+    else:
+        cmd += ["--env", env_id, "--seed", str(seed), "--out", str(run_dir), "--config", str(config),
+                "--eval-episodes", str(episodes)]
+        if timesteps:
+            cmd += ["--timesteps", str(timesteps)]
+    log("  " + " ".join(cmd[1:]))
+    subprocess.run(cmd, check=True, cwd=ROOT)
+    return json.loads((run_dir / "train.json").read_text())
+
+
+def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep: bool) -> None:
+    from . import baselines
+    from .evaluate import evaluate
+    from .ppo import load_policy
+
+    for env_id in IDS:
+        d = cache / short(env_id)
+        log(f"{env_id}: grid search")
+        grid = cached(d / "grid.json", lambda: _grid(env_id))
+        for name in BASELINES:
+            log(f"{env_id}: {name}")
+            if name == "random":
+                pol = baselines.RandomPolicy()
+            elif name == "sweep-hold":
+                pol = baselines.SweepHoldController()
+            elif name == "sweep-hold-down":
+                pol = baselines.SweepHoldController.strong_first()
+            else:
+                pol = baselines.ConstantPolicy(tuple(grid["best_action"]), name="best-constant")
+            cached(d / f"eval-{name}.json", lambda: evaluate(env_id, [pol] * seeds, episodes))
+    for env_id in IDS:
+        d = cache / short(env_id)
+        for s in range(seeds):
+            log(f"{env_id}: PPO seed {s}")
+            train_run(d / f"ppo-s{s}", env_id, s, timesteps, episodes)
+        log(f"{env_id}: PPO evaluation")
+        cached(d / "eval-ppo.json",
+               lambda: evaluate(env_id, [load_policy(d / f"ppo-s{s}") for s in range(seeds)], episodes))
+    if not sweep:
+        return
+    env_id = IDS[0]
+    base = yaml.safe_load(DEFAULT_FILE.read_text())
+    block = {**base["default"], **base.get(env_id, {})}
+    for name, change in SWEEP.items():
+        tag = name.replace(" ", "-")
+        cfg_path = cache / "sweep" / f"{tag}.yml"
+        cfg_path.parent.mkdir(parents=True, exist_ok=True)
+        cfg_path.write_text(yaml.safe_dump({env_id: {**block, **change}}, sort_keys=False))
+        log(f"sweep: {name}")
+        run_dir = cache / "sweep" / tag
+        train_run(run_dir, env_id, 0, timesteps, episodes, cfg_path)
+        cached(cache / "sweep" / f"eval-{tag}.json", lambda: evaluate(env_id, [load_policy(run_dir)], episodes))
+
+
+def _grid(env_id: str) -> dict:
+    from .baselines import grid_search_constant
+
+    g = grid_search_constant(env_id, progress=True)
+    return {"a": g.a.tolist(), "f": g.f.tolist(), "returns": g.returns.tolist(), "best_a": g.best_a,
+            "best_f": g.best_f, "best_return": g.best_return, "best_action": list(g.policy.action)}
+
+
+# -- the report -------------------------------------------------------------------------
+def _fmt(r: dict) -> str:
+    return f"{r['mean']:.1f} ± {r['std']:.1f}"
+
+
+def _env_defaults(env_id: str) -> str:
+    """The task's target keyword and its default, e.g. ``target_ratio=2``."""
+    from dataclasses import fields
+
+    target = fields(_task_class(env_id))[0]
+    return f"{target.name}={target.default}"
+
+
+def _task_class(env_id: str):
+    import gymnasium as gym
+
+    module, name = gym.spec(env_id).entry_point.split(":")
+    return getattr(__import__(module, fromlist=[name]), name).task_class
+
+
+def report(cache: Path, seeds: int) -> str:
+    from .curves import plot_runs
+    from .ppo import read_episodes
+
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    lines = ["# Baselines: PPO against random, the best constant forcing and a sweep-and-hold controller", "",
+             "Regenerated by `python -m agents.results` (the runs are cached under `runs/results/`; "
+             "`--report-only` rewrites this file from them). Numbers are episode returns: the sum of the "
+             "200 per-step rewards of an episode (a task reward in [0, 1] per step, −10 on a blow-up), so "
+             "200 is the most an episode can earn. Every policy is scored by `agents.evaluate` on the same "
+             "held-out evaluation episodes: S seeds × E episodes, member e of seed s seeded "
+             "1 000 000 + 1000 s + e (training uses seeds 0, 1, ...). PPO's S seeds are S training runs "
+             "(seed s scored on the seed-s episodes), deterministic actions. IQM is the mean of the middle "
+             "50 % of all S·E returns.", ""]
+    for env_id in IDS:
+        d = cache / short(env_id)
+        if not (d / "grid.json").exists():
+            continue
+        grid = json.loads((d / "grid.json").read_text())
+        rows = {}
+        for name in BASELINES + ("ppo",):
+            p = d / f"eval-{name}.json"
+            if p.exists():
+                rows[name] = json.loads(p.read_text())
+        trains = [json.loads((d / f"ppo-s{s}" / "train.json").read_text()) for s in range(seeds)
+                  if (d / f"ppo-s{s}" / "train.json").exists()]
+        lines += [f"## {env_id} (default target: {_env_defaults(env_id)})", ""]
+        any_row = next(iter(rows.values()), None)
+        if any_row:
+            lines += [f"{any_row['seeds']} seeds × {any_row['episodes']} episodes per policy.", ""]
+        lines += ["| policy | return mean ± std | IQM | median | seed means | task reward / step | blow-ups | time to run |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for name, r in rows.items():
+            label = {"best-constant": f"best constant (a′={grid['best_a']:.2f}, f′={grid['best_f']:.2f})",
+                     "ppo": f"PPO ({len(trains)} seeds)"}.get(name, name)
+            lines.append(f"| {label} | {_fmt(r)} | {r['iqm']:.1f} | {r['median']:.1f} | "
+                         f"{', '.join(f'{m:.1f}' for m in r['seed_means'])} | {r['task_per_step']:.3f} | "
+                         f"{r['blow_ups']} | {r['seconds']:.0f} s eval |")
+        lines += ["", f"The grid search held each of {len(grid['a'])} × {len(grid['f'])} constant forcings "
+                  f"(a′ {grid['a'][0]:.1f}..{grid['a'][-1]:.1f}, f′ {grid['f'][0]:.2f}..{grid['f'][-1]:.2f}) "
+                  f"for one training-seed episode in one vector env ({grid['seconds']:.0f} s); its best cell "
+                  f"earned {grid['best_return']:.1f} there.", ""]
+        if trains:
+            wall = [t["wall_s"] for t in trains]
+            rate = [t["env_steps_per_s"] for t in trains]
+            lines += [f"PPO training: {trains[0]['timesteps']} env steps per seed, wall time "
+                      f"{min(wall):.0f}–{max(wall):.0f} s per seed (mean {sum(wall) / len(wall):.0f} s, "
+                      f"including the kernel's first compilation and PPO's updates), "
+                      f"{min(rate):.0f}–{max(rate):.0f} env steps/s on this machine (2 shared CPU cores, "
+                      f"device {trains[0]['device']}).", ""]
+            episodes = [read_episodes(d / f"ppo-s{s}" / "episodes.csv") for s in range(len(trains))]
+            refs = {f"{n} (eval mean)": rows[n]["mean"] for n in BASELINES if n in rows}
+            fig = plot_runs({"PPO training episodes": episodes}, FIGURES / f"baselines_{short(env_id)}.png",
+                            f"{env_id}: PPO learning curve, mean and min–max over {len(trains)} seeds",
+                            references=refs)
+            lines += [f"![learning curves](figures/{fig.name})", "",
+                      f"*PPO's training episode returns (stochastic actions) binned by env steps: the line is "
+                      f"the mean over {len(trains)} seeds, the band their min–max; the horizontal lines are "
+                      f"the baselines' evaluation means.*", ""]
+        if "ppo" in rows and "best-constant" in rows:
+            ppo, best = rows["ppo"], rows["best-constant"]
+            verdict = ("beats" if ppo["iqm"] > best["iqm"] and ppo["mean"] > best["mean"] else "does NOT beat")
+            lines += [f"**Verdict:** at this budget PPO {verdict} the best constant forcing "
+                      f"(IQM {ppo['iqm']:.1f} vs {best['iqm']:.1f}, mean {ppo['mean']:.1f} vs {best['mean']:.1f}).", ""]
+    sweep_rows = []
+    for name in SWEEP:
+        tag = name.replace(" ", "-")
+        p = cache / "sweep" / f"eval-{tag}.json"
+        if p.exists():
+            sweep_rows.append((name, json.loads(p.read_text()), cache / "sweep" / tag))
+    if sweep_rows:
+        env_id = IDS[0]
+        d = cache / short(env_id)
+        lines += ["## Tuning sweep", "",
+                  f"On {env_id}, seed 0, the same budget; each variant changes one hyperparameter of "
+                  f"`agents/hyperparams.yml`. Scored on seed 0's evaluation episodes "
+                  f"(so the default's row is PPO seed 0 alone).", "",
+                  "| variant | return mean ± std | IQM | final training return (last 20 %) |", "|---|---|---|---|"]
+        curves = {}
+        if (d / "ppo-s0" / "episodes.csv").exists():
+            ev0 = json.loads((d / "eval-ppo.json").read_text()) if (d / "eval-ppo.json").exists() else None
+            eps = read_episodes(d / "ppo-s0" / "episodes.csv")
+            curves["default"] = [eps]
+            if ev0:
+                r0 = ev0["returns"][0]
+                from .evaluate import summarize
+
+                s0 = summarize([r0])
+                lines.append(f"| default | {_fmt(s0)} | {s0['iqm']:.1f} | {_late(eps):.1f} |")
+        for name, r, run_dir in sweep_rows:
+            eps = read_episodes(run_dir / "episodes.csv")
+            curves[name] = [eps]
+            lines.append(f"| {name} | {_fmt(r)} | {r['iqm']:.1f} | {_late(eps):.1f} |")
+        fig = plot_runs(curves, FIGURES / "baselines_sweep.png", f"{env_id}: tuning sweep, seed 0")
+        lines += ["", f"![tuning sweep](figures/{fig.name})", "",
+                  "*Training episode returns of each variant (one seed each: differences within a few "
+                  "points are seed noise, not evidence).*", ""]
+    return "\n".join(lines) + "\n"
+
+
+def _late(episodes: list[dict]) -> float:
+    if not episodes:
+        return float("nan")
+    t_max = max(e["timesteps"] for e in episodes)
+    late = [e["return"] for e in episodes if e["timesteps"] >= 0.8 * t_max]
+    return sum(late) / len(late)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m agents.results", description=__doc__.split("\n")[0])
+    p.add_argument("--cache", default=str(ROOT / "runs" / "results"), help="folder of the cached runs")
+    p.add_argument("--seeds", type=int, default=3, help="PPO training seeds and evaluation seeds")
+    p.add_argument("--episodes", type=int, default=8, help="evaluation episodes per seed")
+    p.add_argument("--timesteps", type=int, default=None, help="PPO budget per run (default: the config's)")
+    p.add_argument("--no-sweep", action="store_true", help="skip the tuning sweep")
+    p.add_argument("--report-only", action="store_true", help="only rewrite docs/BASELINES.md from the cache")
+    p.add_argument("--notes", default=None, help="a markdown file appended to the report (the discussion)")
+    args = p.parse_args(argv)
+    cache = Path(args.cache)
+    if not args.report_only:
+        run_all(cache, args.seeds, args.episodes, args.timesteps, not args.no_sweep)
+    text = report(cache, args.seeds)
+    if args.notes:
+        text += "\n" + Path(args.notes).read_text()
+    DOC.write_text(text)
+    log(f"wrote {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
