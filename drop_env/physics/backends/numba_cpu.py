@@ -106,15 +106,19 @@ def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, f
     scratch space (L,). No array written here may share memory with another argument
     (compiled with noalias)."""
     _, N, L = q.shape
-    # Flat loops: a loop over members inside a loop over masses costs a vector-loop
-    # set-up per mass, which dominates when there is one member.
-    half = 2 * N * L
-    qf = q.reshape(2 * half)
-    dqf = dq.reshape(2 * half)
-    for z in range(half):
-        dqf[z] = qf[half + z]
-    for z in range(half, 2 * half):
-        dqf[z] = 0.0
+    # With one member, loops over members would cost a vector-loop set-up per mass.
+    if L == 1:
+        for n in range(N):
+            dq[0, n, 0] = q[2, n, 0]
+            dq[1, n, 0] = q[3, n, 0]
+            dq[2, n, 0] = 0.0
+            dq[3, n, 0] = 0.0
+    else:
+        for c in range(2):
+            for n in range(N):
+                for l in range(L):
+                    dq[c, n, l] = q[c + 2, n, l]
+                    dq[c + 2, n, l] = 0.0
     if L == 1:
         for e in range(ei.shape[0]):
             i = ei[e]
@@ -355,14 +359,16 @@ class NumbaKernel(Kernel):
         order = matching_order(net.edges)
         # Unsigned indices: numba then skips the negative-index wraparound, which would
         # otherwise stop the spring loop from vectorising.
-        self._ei = np.ascontiguousarray(net.edges[order, 0], dtype=np.uint64)
-        self._ej = np.ascontiguousarray(net.edges[order, 1], dtype=np.uint64)
-        self._rest = np.ascontiguousarray(net.rest_lengths[order], dtype=float)
+        # Fresh writeable copies: numba types read-only arrays apart, and an array that is
+        # read-only here but writeable after unpickling would compile the kernel again.
+        self._ei = np.array(net.edges[order, 0], dtype=np.uint64)
+        self._ej = np.array(net.edges[order, 1], dtype=np.uint64)
+        self._rest = np.array(net.rest_lengths[order], dtype=float)
         self._irest = 1.0 / self._rest
         self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
         self._law = LAWS[scene.damping]
         tab = self.tableau
-        self._tab = tuple(np.ascontiguousarray(t) for t in (tab.a, tab.b, tab.c))
+        self._tab = tuple(np.array(t, dtype=float) for t in (tab.a, tab.b, tab.c))
         self._max_growth = scene.stability.max_energy_growth * int((~net.fixed).sum())
 
     def _advance(self, st, n_steps, a, omega, record):
