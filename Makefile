@@ -14,6 +14,9 @@ install: $(BIN)/python
 	$(BIN)/pip install torch==2.13.0
 	$(BIN)/pip install -e ".[dev]"
 
+train: install
+	$(BIN)/python train.py
+
 simulate: install
 	$(BIN)/python -m drop_env simulate --a 4.8 --f 1.38 --t 100 --out runs/simulate
 
