@@ -8,11 +8,12 @@
 # action acts within a few control intervals and the locking window spans ~20 of them, so
 # a short horizon (gamma 0.95) suffices; the observation mixes radii deviations of ~0.01
 # with a′ up to 8, so observations are normalised; rewards lie in [0, 1] (a blow-up -10),
-# so they are not. A rollout of 16 x 128 steps is ~10 episodes.
+# so they are not. A rollout of 16 x 128 steps is ~10 episodes; 24576 steps (12 rollouts)
+# keep `python train.py` within ~5 minutes on 2 shared cores (docs/BASELINES.md).
 default: &default
   policy: MlpPolicy
   n_envs: 16
-  n_timesteps: 40960
+  n_timesteps: 24576
   n_steps: 128
   batch_size: 256
   n_epochs: 10

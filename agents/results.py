@@ -39,6 +39,11 @@ SWEEP = {
 }
 
 
+# PPO's budget per run here: more than train.py's default (which fits in ~5 minutes), what
+# the 40-minute budget of the whole comparison allows for 2 ids x 3 seeds + the sweep.
+RESULTS_TIMESTEPS = 40960
+
+
 def log(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
@@ -261,7 +266,7 @@ def main(argv=None) -> int:
     p.add_argument("--cache", default=str(ROOT / "runs" / "results"), help="folder of the cached runs")
     p.add_argument("--seeds", type=int, default=3, help="PPO training seeds and evaluation seeds")
     p.add_argument("--episodes", type=int, default=8, help="evaluation episodes per seed")
-    p.add_argument("--timesteps", type=int, default=None, help="PPO budget per run (default: the config's)")
+    p.add_argument("--timesteps", type=int, default=RESULTS_TIMESTEPS, help="PPO budget per run")
     p.add_argument("--no-sweep", action="store_true", help="skip the tuning sweep")
     p.add_argument("--report-only", action="store_true", help="only rewrite docs/BASELINES.md from the cache")
     p.add_argument("--notes", default=None, help="a markdown file appended to the report (the discussion)")

@@ -13,8 +13,10 @@ from agents.evaluate import evaluate, iqm, main as evaluate_main, run_episodes, 
 from agents.hyperparams import DEFAULT_FILE, PPOConfig
 
 # Short episodes: 10 control intervals of 0.1 (100 substeps, a multiple of both tasks'
-# sample_every), so a baseline's whole evaluation is a few thousand substeps per member.
-SHORT = {"control_interval": 0.1, "max_episode_steps": 10}
+# sample_every), so a baseline's whole evaluation is a few thousand substeps per member;
+# the numpy reference backend needs no compilation, which at this size costs more than
+# the run (the numba kernel is tested in test_backends.py).
+SHORT = {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}
 LOCK, POLY = "drop_env/DropLocking-v0", "drop_env/DropPolygon-v0"
 
 

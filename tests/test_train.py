@@ -21,10 +21,11 @@ from agents.evaluate import evaluate  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 # 4 members x 16 steps = 64 env steps a rollout; each step is 0.1 time units (100
-# substeps) and episodes last 10 steps, so a rollout holds whole episodes.
+# substeps) and episodes last 10 steps, so a rollout holds whole episodes. The numpy
+# reference backend needs no compilation, which would cost more than these runs.
 TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 192, "n_steps": 16, "batch_size": 32, "n_epochs": 2,
         "policy_kwargs": {"net_arch": [16]}, "normalize": {"norm_obs": True, "norm_reward": True},
-        "env_kwargs": {"control_interval": 0.1, "max_episode_steps": 10}}
+        "env_kwargs": {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}}
 ROLLOUT = 64
 
 
