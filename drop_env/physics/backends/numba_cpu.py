@@ -185,7 +185,13 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
     prev = cur.copy()
     stage = np.empty_like(cur)
     k = np.empty((S, 4, N, L))
+    # Flat views made once: a reshape per use cost more than the loop it served for one member.
+    flat_cur = cur.reshape(size)
+    flat_prev = prev.reshape(size)
+    flat_stage = stage.reshape(size)
+    flat_k = k.reshape((S, size))
     kin = np.empty(L)
+    scratch = np.empty(L)
     min_lam = np.empty(L)
     pot = np.empty(L)
     sph = np.empty(L)
@@ -200,12 +206,13 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
     for s in range(n_steps + 1):
         # Stage 1 of every explicit method sits at the current state: its force pass
         # also checks that state, so the check costs almost nothing.
-        min_lam[:] = np.inf
-        pot[:] = 0.0
+        for l in range(L):
+            min_lam[l] = np.inf
+            pot[l] = 0.0
+            kin[l] = 0.0
         _derivative(law, True, cur, k[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
-                    min_lam, pot, kin)
-        kin[:] = 0.0
-        flat_v = cur.reshape(size)[size // 2:]
+                    min_lam, pot, scratch)
+        flat_v = flat_cur[size // 2:]
         if L == 1:
             for z in range(size // 2):
                 kin[0] += 0.5 * flat_v[z] * flat_v[z]
@@ -250,30 +257,27 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
         if n_alive == 0:
             continue
 
-        flat_cur = cur.reshape(size)
-        flat_stage = stage.reshape(size)
         for st in range(1, S):
-            flat_stage[:] = flat_cur
+            for z in range(size):
+                flat_stage[z] = flat_cur[z]
             for r in range(st):
                 w = h * ta[st, r]
                 if w != 0.0:
-                    flat_k = k[r].reshape(size)
                     for z in range(size):
-                        flat_stage[z] += w * flat_k[z]
+                        flat_stage[z] += w * flat_k[r, z]
             for l in range(L):
                 sph[l] = ph[l] + tc[st] * h * lane_omega[l]
             _derivative(law, False, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
-                        forcing, min_lam, pot, kin)
+                        forcing, min_lam, pot, scratch)
 
         # The new state goes into the buffer of the previous one, then the two swap.
-        flat_prev = prev.reshape(size)
-        flat_prev[:] = flat_cur
+        for z in range(size):
+            flat_prev[z] = flat_cur[z]
         for r in range(S):
             w = h * tb[r]
             if w != 0.0:
-                flat_k = k[r].reshape(size)
                 for z in range(size):
-                    flat_prev[z] += w * flat_k[z]
+                    flat_prev[z] += w * flat_k[r, z]
         for l in range(L):
             prev_ph[l] = ph[l]
             if alive[l]:
@@ -283,6 +287,7 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
             else:
                 prev[:, :, l] = cur[:, :, l]
         cur, prev = prev, cur
+        flat_cur, flat_prev = flat_prev, flat_cur
 
     Q[:, :, b0:b0 + L] = cur
     phase[b0:b0 + L] = ph
