@@ -61,10 +61,13 @@ def polygon_modes(positions, network: Network, layer: int, reference=None) -> Po
     r = radii(p)
     ref = r.mean(axis=-1, keepdims=True) if reference is None else np.asarray(reference)
     dev = r - ref
-    theta = angles(p)
     n = network.layers[layer]
     lobes = np.arange(1, n // 2 + 1)
-    c = np.einsum("...i,...ik->...k", dev, np.exp(-1j * theta[..., None] * lobes)) / n
+    # e^{-ikθ} as powers of the unit phasor (x - iy)/r: products instead of complex
+    # exponentials, which made this the costliest part of an env step.
+    phasor = (p[..., 0] - 1j * p[..., 1]) / np.where(r > 0, r, 1.0)
+    powers = np.cumprod(np.repeat(phasor[..., None], len(lobes), axis=-1), axis=-1)
+    c = (dev[..., None, :] @ powers)[..., 0, :] / n
     amp = 2.0 * np.abs(c)
     if n % 2 == 0:
         amp[..., -1] *= 0.5  # the Nyquist lobe count n/2 has no conjugate partner
