@@ -48,19 +48,19 @@ class Args:
     resume: str | None = field(default=None, metadata={"help": "continue the run in this folder from its last checkpoint"})
     checkpoint_every: int = field(default=8192, metadata={"help": "env steps between checkpoints (rounded up to whole rollouts)"})
     eval_episodes: int = field(default=16, metadata={"help": "episodes of the final evaluation"})
-    progress: bool = field(default=True, metadata={"help": "show a progress bar (--no-progress to hide it)"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
 
 def parse_args(argv=None) -> Args:
-    p = argparse.ArgumentParser(prog="train.py", description=__doc__.split("\n")[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = argparse.ArgumentParser(prog="train.py", description=__doc__.split("\n")[0])
     for f in fields(Args):
         flag = "--" + f.name.replace("_", "-")
+        text = f.metadata["help"] + (f" (default: {f.default})" if f.default not in (None, "") else "")
         if f.type == "bool":
-            p.add_argument(flag, default=f.default, action=argparse.BooleanOptionalAction, help=f.metadata["help"])
+            p.add_argument(flag, default=f.default, action=argparse.BooleanOptionalAction, help=text)
         else:
             kind = int if "int" in str(f.type) else str
-            p.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"])
+            p.add_argument(flag, type=kind, default=f.default, help=text)
     return Args(**vars(p.parse_args(argv)))
 
 
@@ -83,6 +83,7 @@ def resolve(args: Args) -> dict:
         if not (run_dir / "config.yaml").exists():
             raise UserError(f"--resume {args.resume!r} has no config.yaml; give the folder a train.py run wrote")
         run = yaml.safe_load((run_dir / "config.yaml").read_text())
+        run["out"] = str(run_dir)  # the folder may have moved since
         if args.timesteps is not None:
             run["timesteps"] = args.timesteps
         if args.device != "auto":

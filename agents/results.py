@@ -6,7 +6,7 @@
 For each env id at its default target: the best constant forcing by grid search (on
 training seeds), then random, best constant, sweep-hold and PPO (``--seeds`` runs of
 train.py, one per seed) scored by agents.evaluate on the same evaluation episodes; then a
-small tuning sweep of PPO on the first id (one seed per variant). Every result is a JSON
+small tuning sweep of PPO on each id (one seed per variant). Every result is a JSON
 (or a train.py run folder) under ``--cache``; a rerun skips what exists and resumes an
 interrupted training, so the whole job can be stopped and restarted.
 """
@@ -26,6 +26,7 @@ from .hyperparams import DEFAULT_FILE
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "BASELINES.md"
 FIGURES = ROOT / "docs" / "figures"
+NOTES = Path(__file__).with_name("results_notes.md")  # the hand-written discussion, appended
 IDS = ("drop_env/DropLocking-v0", "drop_env/DropPolygon-v0")
 BASELINES = ("random", "best-constant", "sweep-hold", "sweep-hold-down")
 # The tuning sweep: each variant changes one thing of the default block (seed 0 of the
@@ -101,6 +102,8 @@ def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep
             else:
                 pol = baselines.ConstantPolicy(tuple(grid["best_action"]), name="best-constant")
             cached(d / f"eval-{name}.json", lambda: evaluate(env_id, [pol] * seeds, episodes))
+        log(f"{env_id}: task score under the best constant forcing, step by step")
+        cached(d / "onset.json", lambda: _onset(env_id, grid["best_action"]))
     for env_id in IDS:
         d = cache / short(env_id)
         for s in range(seeds):
@@ -111,18 +114,19 @@ def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep
                lambda: evaluate(env_id, [load_policy(d / f"ppo-s{s}") for s in range(seeds)], episodes))
     if not sweep:
         return
-    env_id = IDS[0]
     base = yaml.safe_load(DEFAULT_FILE.read_text())
-    block = {**base["default"], **base.get(env_id, {})}
-    for name, change in SWEEP.items():
-        tag = name.replace(" ", "-")
-        cfg_path = cache / "sweep" / f"{tag}.yml"
-        cfg_path.parent.mkdir(parents=True, exist_ok=True)
-        cfg_path.write_text(yaml.safe_dump({env_id: {**block, **change}}, sort_keys=False))
-        log(f"sweep: {name}")
-        run_dir = cache / "sweep" / tag
-        train_run(run_dir, env_id, 0, timesteps, episodes, cfg_path)
-        cached(cache / "sweep" / f"eval-{tag}.json", lambda: evaluate(env_id, [load_policy(run_dir)], episodes))
+    for env_id in IDS:
+        block = {**base["default"], **base.get(env_id, {})}
+        for name, change in SWEEP.items():
+            tag = name.replace(" ", "-")
+            d = cache / "sweep" / short(env_id)
+            d.mkdir(parents=True, exist_ok=True)
+            cfg_path = d / f"{tag}.yml"
+            cfg_path.write_text(yaml.safe_dump({env_id: {**block, **change}}, sort_keys=False))
+            log(f"sweep {env_id}: {name}")
+            run_dir = d / tag
+            train_run(run_dir, env_id, 0, timesteps, episodes, cfg_path)
+            cached(d / f"eval-{tag}.json", lambda: evaluate(env_id, [load_policy(run_dir)], episodes))
 
 
 def _grid(env_id: str) -> dict:
@@ -131,6 +135,28 @@ def _grid(env_id: str) -> dict:
     g = grid_search_constant(env_id, progress=True)
     return {"a": g.a.tolist(), "f": g.f.tolist(), "returns": g.returns.tolist(), "best_a": g.best_a,
             "best_f": g.best_f, "best_return": g.best_return, "best_action": list(g.policy.action)}
+
+
+def _onset(env_id: str, action) -> dict:
+    """The task score of every step of one episode (evaluation seed) under a constant
+    action: how long the response takes to earn anything after the forcing switches on."""
+    import numpy as np
+
+    from .env_factory import make_eval_env
+    from .evaluate import EVAL_SEED
+
+    env = make_eval_env(env_id, 1, {})
+    env.reset(seed=EVAL_SEED)
+    u = np.asarray([action], np.float32)
+    scores, done = [], False
+    while not done:
+        _, _, terminated, truncated, info = env.step(u)
+        scores.append(float(info["reward_task"][0]))
+        done = bool(terminated[0] or truncated[0])
+    env.close()
+    s = np.asarray(scores)
+    first = lambda level: int(np.argmax(s > level)) + 1 if (s > level).any() else None  # noqa: E731
+    return {"scores": scores, "first_above_0.01": first(0.01), "first_above_0.5": first(0.5)}
 
 
 # -- the report -------------------------------------------------------------------------
@@ -148,6 +174,8 @@ def _env_defaults(env_id: str) -> str:
 
 def _task_class(env_id: str):
     import gymnasium as gym
+
+    import drop_env  # noqa: F401  (registers the ids)
 
     module, name = gym.spec(env_id).entry_point.split(":")
     return getattr(__import__(module, fromlist=[name]), name).task_class
@@ -183,14 +211,20 @@ def report(cache: Path, seeds: int) -> str:
         any_row = next(iter(rows.values()), None)
         if any_row:
             lines += [f"{any_row['seeds']} seeds × {any_row['episodes']} episodes per policy.", ""]
-        lines += ["| policy | return mean ± std | IQM | median | seed means | task reward / step | blow-ups | time to run |",
+        lines += ["| policy | return mean ± std | IQM | median | seed means | task reward / step | blow-ups | eval time |",
                   "|---|---|---|---|---|---|---|---|"]
         for name, r in rows.items():
             label = {"best-constant": f"best constant (a′={grid['best_a']:.2f}, f′={grid['best_f']:.2f})",
                      "ppo": f"PPO ({len(trains)} seeds)"}.get(name, name)
             lines.append(f"| {label} | {_fmt(r)} | {r['iqm']:.1f} | {r['median']:.1f} | "
                          f"{', '.join(f'{m:.1f}' for m in r['seed_means'])} | {r['task_per_step']:.3f} | "
-                         f"{r['blow_ups']} | {r['seconds']:.0f} s eval |")
+                         f"{r['blow_ups']} | {r['seconds']:.0f} s |")
+        onset = json.loads((d / "onset.json").read_text()) if (d / "onset.json").exists() else None
+        if onset:
+            lines += ["", f"Under the best constant forcing the task score first exceeds 0.01 at step "
+                      f"{onset['first_above_0.01']} and 0.5 at step {onset['first_above_0.5']} of the episode "
+                      f"(one evaluation episode, `onset.json`): the switch-on transient earns "
+                      f"{'nothing' if (onset['first_above_0.01'] or 0) > 10 else 'little'} before that."]
         lines += ["", f"The grid search held each of {len(grid['a'])} × {len(grid['f'])} constant forcings "
                   f"(a′ {grid['a'][0]:.1f}..{grid['a'][-1]:.1f}, f′ {grid['f'][0]:.2f}..{grid['f'][-1]:.2f}) "
                   f"for one training-seed episode in one vector env ({grid['seconds']:.0f} s); its best cell "
@@ -217,40 +251,38 @@ def report(cache: Path, seeds: int) -> str:
             verdict = ("beats" if ppo["iqm"] > best["iqm"] and ppo["mean"] > best["mean"] else "does NOT beat")
             lines += [f"**Verdict:** at this budget PPO {verdict} the best constant forcing "
                       f"(IQM {ppo['iqm']:.1f} vs {best['iqm']:.1f}, mean {ppo['mean']:.1f} vs {best['mean']:.1f}).", ""]
-    sweep_rows = []
+    for env_id in IDS:
+        lines += _sweep_section(cache, env_id)
+    return "\n".join(lines) + "\n"
+
+
+def _sweep_section(cache: Path, env_id: str) -> list[str]:
+    from .curves import plot_runs
+    from .evaluate import summarize
+    from .ppo import read_episodes
+
+    d, sd = cache / short(env_id), cache / "sweep" / short(env_id)
+    rows = []
+    if (d / "ppo-s0" / "episodes.csv").exists() and (d / "eval-ppo.json").exists():
+        seed0 = summarize([json.loads((d / "eval-ppo.json").read_text())["returns"][0]])
+        rows.append(("default (PPO seed 0 above)", seed0, read_episodes(d / "ppo-s0" / "episodes.csv")))
     for name in SWEEP:
         tag = name.replace(" ", "-")
-        p = cache / "sweep" / f"eval-{tag}.json"
-        if p.exists():
-            sweep_rows.append((name, json.loads(p.read_text()), cache / "sweep" / tag))
-    if sweep_rows:
-        env_id = IDS[0]
-        d = cache / short(env_id)
-        lines += ["## Tuning sweep", "",
-                  f"On {env_id}, seed 0, the same budget; each variant changes one hyperparameter of "
-                  f"`agents/hyperparams.yml`. Scored on seed 0's evaluation episodes "
-                  f"(so the default's row is PPO seed 0 alone).", "",
-                  "| variant | return mean ± std | IQM | final training return (last 20 %) |", "|---|---|---|---|"]
-        curves = {}
-        if (d / "ppo-s0" / "episodes.csv").exists():
-            ev0 = json.loads((d / "eval-ppo.json").read_text()) if (d / "eval-ppo.json").exists() else None
-            eps = read_episodes(d / "ppo-s0" / "episodes.csv")
-            curves["default"] = [eps]
-            if ev0:
-                r0 = ev0["returns"][0]
-                from .evaluate import summarize
-
-                s0 = summarize([r0])
-                lines.append(f"| default | {_fmt(s0)} | {s0['iqm']:.1f} | {_late(eps):.1f} |")
-        for name, r, run_dir in sweep_rows:
-            eps = read_episodes(run_dir / "episodes.csv")
-            curves[name] = [eps]
-            lines.append(f"| {name} | {_fmt(r)} | {r['iqm']:.1f} | {_late(eps):.1f} |")
-        fig = plot_runs(curves, FIGURES / "baselines_sweep.png", f"{env_id}: tuning sweep, seed 0")
-        lines += ["", f"![tuning sweep](figures/{fig.name})", "",
-                  "*Training episode returns of each variant (one seed each: differences within a few "
-                  "points are seed noise, not evidence).*", ""]
-    return "\n".join(lines) + "\n"
+        if (sd / f"eval-{tag}.json").exists():
+            rows.append((name, json.loads((sd / f"eval-{tag}.json").read_text()), read_episodes(sd / tag / "episodes.csv")))
+    if len(rows) < 2:
+        return []
+    lines = [f"### Tuning sweep on {env_id}", "",
+             "Seed 0, the same budget; each variant changes one thing of `agents/hyperparams.yml`, scored on "
+             "seed 0's evaluation episodes (E episodes, so the default's row is PPO seed 0 of the table above).", "",
+             "| variant | return mean ± std | IQM | training return, last 20 % of steps |", "|---|---|---|---|"]
+    for name, r, eps in rows:
+        lines.append(f"| {name} | {_fmt(r)} | {r['iqm']:.1f} | {_late(eps):.1f} |")
+    fig = plot_runs({name: [eps] for name, _, eps in rows}, FIGURES / f"baselines_sweep_{short(env_id)}.png",
+                    f"{env_id}: tuning sweep, seed 0")
+    return lines + ["", f"![tuning sweep](figures/{fig.name})", "",
+                    "*Training episode returns of each variant, one seed each: with the seed-to-seed spread "
+                    "of the table above, differences smaller than that are noise, not evidence.*", ""]
 
 
 def _late(episodes: list[dict]) -> float:
@@ -269,13 +301,13 @@ def main(argv=None) -> int:
     p.add_argument("--timesteps", type=int, default=RESULTS_TIMESTEPS, help="PPO budget per run")
     p.add_argument("--no-sweep", action="store_true", help="skip the tuning sweep")
     p.add_argument("--report-only", action="store_true", help="only rewrite docs/BASELINES.md from the cache")
-    p.add_argument("--notes", default=None, help="a markdown file appended to the report (the discussion)")
+    p.add_argument("--notes", default=str(NOTES), help="a markdown file appended to the report (the discussion)")
     args = p.parse_args(argv)
     cache = Path(args.cache)
     if not args.report_only:
         run_all(cache, args.seeds, args.episodes, args.timesteps, not args.no_sweep)
     text = report(cache, args.seeds)
-    if args.notes:
+    if args.notes and Path(args.notes).exists():
         text += "\n" + Path(args.notes).read_text()
     DOC.write_text(text)
     log(f"wrote {DOC}")
