@@ -81,57 +81,90 @@ def _spring(law, q, i, j, l, ir0, r02, b):
 
 
 @njit(inline="always", **_jit)
-def _checked(d2, inv_d, r0, ir0, min_lam, pot):
-    """Smallest stretch so far and the potential energy with this spring added."""
+def _stretch_energy(d2, inv_d, r0, ir0):
+    """Stretch λ of a spring and its energy δ (λ²/2 + 1/λ − 3/2)."""
     lam = d2 * inv_d * ir0
-    return min(min_lam, lam), pot + r0 * (0.5 * lam * lam + r0 * inv_d - 1.5)
+    return lam, r0 * (0.5 * lam * lam + r0 * inv_d - 1.5)
 
 
 @njit(inline="always", **_jit)
-def _push_out(q, dq, n, l, s):
+def _checked(d2, inv_d, r0, ir0, min_lam, pot):
+    """Smallest stretch so far and the potential energy with this spring added."""
+    lam, u = _stretch_energy(d2, inv_d, r0, ir0)
+    return min(min_lam, lam), pot + u
+
+
+@njit(inline="always", **_jit)
+def _radial(q, n, l, s):
     """Radial forcing s ĉ on mass n of member l."""
     x = q[0, n, l]
     y = q[1, n, l]
     g = s / math.sqrt(max(x * x + y * y, 1e-300))
-    dq[2, n, l] += g * x
-    dq[3, n, l] += g * y
+    return g * x, g * y
 
 
 @njit(**_jit, **_noalias_option())
 def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forcing, min_lam, pot,
-                sin_amp):
+                sin_amp, springs):
     """dq = (vx, vy, ax, ay) at state q (4, N, L) and forcing phases ph (L,); with
     ``check`` also each member's smallest stretch and potential energy. ``law`` and
-    ``check`` are compile-time constants, so no branch on them sits in the loops. ``sin_amp`` is
-    scratch space (L,). No array written here may share memory with another argument
+    ``check`` are compile-time constants, so no branch on them sits in the loops. ``sin_amp`` (L,) and
+    ``springs`` (4, E) are scratch space. No array written here may share memory with another argument
     (compiled with noalias)."""
     _, N, L = q.shape
-    # With one member, loops over members would cost a vector-loop set-up per mass.
+    # The velocities, then the forcing starts the accelerations (one pass over the masses
+    # instead of a zero fill and a forcing pass). With one member, loops over members
+    # would cost a vector-loop set-up per mass.
+    for l in range(L):
+        sin_amp[l] = amp[l] * math.sin(ph[l]) if forcing else 0.0
     if L == 1:
         for n in range(N):
             dq[0, n, 0] = q[2, n, 0]
             dq[1, n, 0] = q[3, n, 0]
-            dq[2, n, 0] = 0.0
-            dq[3, n, 0] = 0.0
+        if forcing:
+            for n in range(N):
+                dq[2, n, 0], dq[3, n, 0] = _radial(q, n, 0, sin_amp[0])
+        else:
+            for n in range(N):
+                dq[2, n, 0] = 0.0
+                dq[3, n, 0] = 0.0
     else:
         for c in range(2):
             for n in range(N):
                 for l in range(L):
                     dq[c, n, l] = q[c + 2, n, l]
-                    dq[c + 2, n, l] = 0.0
+        if forcing:
+            for n in range(N):
+                for l in range(L):
+                    dq[2, n, l], dq[3, n, l] = _radial(q, n, l, sin_amp[l])
+        else:
+            for c in range(2, 4):
+                for n in range(N):
+                    for l in range(L):
+                        dq[c, n, l] = 0.0
     if L == 1:
-        for e in range(ei.shape[0]):
-            i = ei[e]
-            j = ej[e]
+        # One member: the springs vectorise over springs instead (gathers), the forces
+        # parked in ``springs`` and added to the masses in a second, serial pass.
+        E = ei.shape[0]
+        for e in range(E):
             r0 = rest[e]
             ir0 = irest[e]
-            fx, fy, d2, inv_d = _spring(law, q, i, j, 0, ir0, r0 * r0, b)
+            fx, fy, d2, inv_d = _spring(law, q, ei[e], ej[e], 0, ir0, r0 * r0, b)
+            springs[0, e] = fx
+            springs[1, e] = fy
             if check:
-                min_lam[0], pot[0] = _checked(d2, inv_d, r0, ir0, min_lam[0], pot[0])
-            dq[2, i, 0] += fx
-            dq[3, i, 0] += fy
-            dq[2, j, 0] -= fx
-            dq[3, j, 0] -= fy
+                springs[2, e], springs[3, e] = _stretch_energy(d2, inv_d, r0, ir0)
+        for e in range(E):
+            i = ei[e]
+            j = ej[e]
+            dq[2, i, 0] += springs[0, e]
+            dq[3, i, 0] += springs[1, e]
+            dq[2, j, 0] -= springs[0, e]
+            dq[3, j, 0] -= springs[1, e]
+        if check:
+            for e in range(E):
+                min_lam[0] = min(min_lam[0], springs[2, e])
+                pot[0] += springs[3, e]
     else:
         for e in range(ei.shape[0]):
             i = ei[e]
@@ -147,16 +180,6 @@ def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, f
                 dq[3, i, l] += fy
                 dq[2, j, l] -= fx
                 dq[3, j, l] -= fy
-    if forcing:
-        for l in range(L):
-            sin_amp[l] = amp[l] * math.sin(ph[l])
-        if L == 1:
-            for n in range(N):
-                _push_out(q, dq, n, 0, sin_amp[0])
-        else:
-            for n in range(N):
-                for l in range(L):
-                    _push_out(q, dq, n, l, sin_amp[l])
     for m in range(fixed_idx.shape[0]):
         for l in range(L):
             for c in range(4):
@@ -192,6 +215,7 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
     flat_k = k.reshape((S, size))
     kin = np.empty(L)
     scratch = np.empty(L)
+    springs = np.empty((4, ei.shape[0]))
     min_lam = np.empty(L)
     pot = np.empty(L)
     sph = np.empty(L)
@@ -211,7 +235,7 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
             pot[l] = 0.0
             kin[l] = 0.0
         _derivative(law, True, cur, k[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
-                    min_lam, pot, scratch)
+                    min_lam, pot, scratch, springs)
         flat_v = flat_cur[size // 2:]
         if L == 1:
             for z in range(size // 2):
@@ -268,7 +292,7 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
             for l in range(L):
                 sph[l] = ph[l] + tc[st] * h * lane_omega[l]
             _derivative(law, False, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
-                        forcing, min_lam, pot, scratch)
+                        forcing, min_lam, pot, scratch, springs)
 
         # The new state goes into the buffer of the previous one, then the two swap.
         for z in range(size):
