@@ -88,14 +88,14 @@ class CaseResult:
 
 
 def free_line(x, dt: float, f_p: float) -> float:
-    """Frequency of the strongest spectral line of ``x`` that is neither the forcing nor
-    one of its harmonics or sub-harmonics up to f_p/16 (NaN if there is none): the
-    network's own, unforced motion."""
+    """Frequency of the strongest spectral line of ``x`` above two bins (slower is drift)
+    that is not the forcing or one of its harmonics m f_p (NaN if there is none): the
+    strongest motion the forcing does not drive directly."""
     spec = spectrum(x, dt)
     tol = 2.0 * spec.resolution
-    locked = np.array([m * f_p / q for q in range(1, 17) for m in range(1, 4 * q)])
-    for f, _ in peaks(spec, fmin=spec.resolution, count=64):
-        if np.min(np.abs(locked - f)) > tol:
+    for f, _ in peaks(spec, fmin=tol, count=64):
+        m = max(1, round(f / f_p))
+        if abs(f - m * f_p) > tol:
             return f
     return float("nan")
 

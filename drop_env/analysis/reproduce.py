@@ -69,6 +69,8 @@ def readings(plan: Plan) -> list[Reading]:
         Reading("perturbation 0.001", "10× smaller perturbation", base, replace(run, perturbation=0.001)),
         Reading("f′ angular", "f′ is ω: the model runs at f = f′/(2π)", base, replace(run, f_scale=1 / TWO_PI)),
         Reading("f′/π", "rescaled-frequency hypothesis: f = 2 f′/(2π)", base, replace(run, f_scale=2 / TWO_PI)),
+        Reading("f′/2", "time unit twice the paper's: f = f′/2 (suggested by the map's f_p/2 band near 0.7)",
+                base, replace(run, f_scale=0.5)),
         Reading("ramped", "relaxed start, a′ ramped up over 50 time units",
                 replace(base, start="relaxed"), replace(run, ramp=50.0)),
     ]
@@ -176,14 +178,12 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     t0 = time.time()
     rmap = sweep_regimes(replace(chosen_rd.scene, dt=map_dt), sweep, cache_dir=cache, progress=progress)
     map_seconds = time.time() - t0
-    fs = chosen_rd.run.f_scale
-    marks = [(c.a, c.f * fs, c.name.split("-")[0]) for c in PAPER_CASES]
-    if fs == 1.0:
-        marks += [(c.a, c.f / TWO_PI, c.name.split("-")[0] + "/2π") for c in PAPER_CASES]
+    marks = [(c.a, c.f * k, c.name.split("-")[0] + tail) for c in PAPER_CASES
+             for k, tail in ((1.0, ""), (0.5, "/2"), (1 / TWO_PI, "/2π"))]
     plot_regime_map(rmap, figdir / "fig8_regime_map.png", marks=marks,
-                    title=f"{chosen_rd.name}: {rmap.label.shape[0]}×{rmap.label.shape[1]} grid, dt={map_dt:g}, "
-                          f"transient {sweep.transient:g}, window {sweep.window:g}; + paper points"
-                          + (" and at f′/2π" if fs == 1.0 else ""))
+                    title=f"scene of reading '{chosen_rd.name}': {rmap.label.shape[0]}×{rmap.label.shape[1]} grid, "
+                          f"dt={map_dt:g}, transient {sweep.transient:g}, window {sweep.window:g}\n"
+                          "+: paper points at f′, f′/2 and f′/(2π)")
 
     # 4. figures of the chosen reading
     tag = f"reading '{chosen_rd.name}'"
@@ -202,6 +202,12 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     F.figure_radii_spectra_polygons(ang, figdir / "fig2_angular_reading.png",
                                     "Paper Fig. 2 points under the reading 'f′ angular' (f = f′/2π)")
     F.animation_gif(ang[0], figdir / "network_a4.8_f1.38_angular.gif", periods=2.0)
+    half = next(rd for rd in readings(plan) if rd.name == "f′/2")
+    halves = run_cases(half.scene, [case("fig2-a4.8"), case("fig2-a3.6")], half.run)
+    F.figure_radii_spectra_polygons(halves, figdir / "fig2_half_frequency_reading.png",
+                                    "Paper Fig. 2 points under the reading 'f′/2' (f = f′/2)")
+    F.animation_gif(halves[0], figdir / "network_a4.8_f1.38_half.gif", periods=4.0)
+    del halves
 
     # the switch-on ringing, seen once per forcing period from t′ = 0
     long_run = run_cases(chosen_rd.scene, PAPER_CASES,
@@ -211,10 +217,11 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     del long_run
 
     # 5. the rescaled-frequency hypothesis, read off the map and the readings
-    hyp = ["| case | paper | map at f′ | map at f′/(2π) | map at f′/π |", "|---|---|---|---|---|"]
+    hyp = ["| case | paper | map at f′ | map at f′/(2π) | map at f′/π | map at f′/2 |", "|---|---|---|---|---|---|"]
     for c in PAPER_CASES:
-        hyp.append(f"| {c.figure} | {c.ratio} | {_map_lookup(rmap, c.a, c.f * fs)} | "
-                   f"{_map_lookup(rmap, c.a, c.f / TWO_PI)} | {_map_lookup(rmap, c.a, c.f / np.pi)} |")
+        hyp.append(f"| {c.figure} | {c.ratio} | {_map_lookup(rmap, c.a, c.f)} | "
+                   f"{_map_lookup(rmap, c.a, c.f / TWO_PI)} | {_map_lookup(rmap, c.a, c.f / np.pi)} | "
+                   f"{_map_lookup(rmap, c.a, c.f / 2)} |")
     counts = {LABEL_NAMES.get(k, "blow-up"): int((rmap.label == k).sum()) for k in (-1, 0, 1, 2, 3, 4, 5)}
     kinds_found = sorted({rmap.kinds[i, j] if not rmap.q[i, j] else
                           ("1" if rmap.q[i, j] == 1 else f"{rmap.p[i, j]}/{rmap.q[i, j]}")
@@ -245,7 +252,7 @@ def _findings(tables, chosen_rd, rmap, ang) -> list[str]:
         peaks_ = ", ".join(f"{r.free_line:.3f}" for r in ring)
         out.append(
             f"- **Switch-on ringing.** Where the base reading is not locked ({len(ring)} cases), the strongest line "
-            f"that is not the forcing or a p/q of it (q ≤ 16) sits at f ≈ {peaks_} (cycles per unit time), "
+            f"that is not the forcing or a harmonic of it sits at f ≈ {peaks_} (cycles per unit time), "
             "whatever f′: a slow free "
             "mode of the network, kicked when the forcing is switched on at full amplitude. The cubic damping "
             "of eq. 7 barely damps a small oscillation (its rate goes as the amplitude squared, so an "
@@ -280,9 +287,14 @@ def _findings(tables, chosen_rd, rmap, ang) -> list[str]:
         "tangle is not the paper's polygonal oscillation. The rescaled-frequency hypothesis therefore explains "
         "where a sub-harmonic, symmetry-breaking response appears in this model, not the paper's clean "
         f"locks and polygons. Reading 'f′/π': {_classes(by['f′/π'])}.")
+    hr = by["f′/2"]
+    out.append(f"- **f′ with a time unit twice the paper's (f = f′/2).** The map has a band of f_n = f_p/2 near "
+               f"f ≈ 0.7 ≈ 1.38/2, which suggested this reading; at the paper's points it gives {_classes(hr)} "
+               f"(agreeing with the paper in {_score(hr)[0]}/{len(hr)}); see the table and "
+               "fig2_half_frequency_reading.png.")
     out.append(f"- **Regime map.** The map of the default scene (below) shows the classes "
                + ", ".join(f"`{k}`" for k in sorted(set(rmap.kinds.ravel()))) +
-               "; read the hypothesis table below for the paper's points at f′, f′/(2π) and f′/π.")
+               "; read the hypothesis table below for the paper's points at f′, f′/(2π), f′/π and f′/2.")
     inv = [r.inverted.lobes for r in base if r.inverted is not None and r.inverted.found]
     out.append(f"- **Shapes.** In the base reading {len(inv)}/{len(base)} cases show an inverted outer-layer "
                f"pair within a motion period, with lobe counts {sorted(inv)}; an 8-lobe pattern there is the "
@@ -296,7 +308,9 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
     w = L.append
     w("# Reproduction of the paper's results\n")
     w("Generated by `python -m drop_env reproduce --out docs`" + (" --quick (a smoke-test size: "
-      "short runs, small map; not the study)" if quick else "") + f" in {seconds / 60:.1f} min. "
+      "short runs, small map; not the study)" if quick else "") + f" in {seconds / 60:.1f} min "
+      f"(the regime map took {map_seconds / 60:.1f} min of it; a map read back from the cache takes "
+      "seconds, a fresh one about 18 min on 2 shared cores). "
       "Every class below is the locking classifier's verdict (`drop_env.analysis.locking`, tolerances fixed "
       "a priori: stroboscopic mismatch < 0.05 at 8 phases of the forcing period, q ≤ 16; quasi-periodic needs "
       "≥ 90 % of the spectral power in lines, a dominant peak stable between the halves of the window within "
@@ -328,6 +342,13 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
       f"agree with the paper most often ({ok}/{len(chosen)}; ties go to the earlier reading in the list, the "
       "base reading first, because it is the natural reading of the paper: the triangulated lattice and the "
       "only damping law that is both dissipative and objective). The figures and the map use it.\n")
+    base_rd = tables[0][0]
+    if chosen_rd.scene == base_rd.scene and chosen_rd.name != base_rd.name:
+        w(f"The scene itself (network, damping law, start) is the base one: '{chosen_rd.name}' differs from "
+          "the base reading only in how the paper's f′ is mapped to the model's frequency, and it was "
+          "added to the study after the regime map showed where the sub-harmonic band lies. Its agreement "
+          f"({ok}/{len(chosen)}) is a hypothesis the data suggest, not a reproduction; the default Scene() is "
+          "unchanged (triangulated, axial, lattice start), and only the figures below use this reading of f′.\n")
     w("## Step size of the map\n")
     w("The paper's dt = 0.001 is used for every case above. For the map a larger step is used only where it "
       "was measured to change no class:\n")
@@ -346,7 +367,9 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
     w("## The rescaled-frequency hypothesis\n")
     w("If the paper's f′ were an angular frequency (or its time unit differed by 2π), its points would sit "
       "at f′/(2π); the issue's quick check saw f_n = f_p/2 near f′ ≈ 0.4 ≈ 2 · 1.38/(2π). The readings "
-      "'f′ angular' and 'f′/π' run the cases there at dt = 0.001; the map, read at the nearest grid point:\n")
+      "'f′ angular', 'f′/π' and 'f′/2' run the cases there at dt = 0.001 with the study's transient; the map "
+      f"(shorter transient, {rmap.sweep.transient:g}, so slowly settling points still ring there), read at the "
+      "nearest grid point:\n")
     w("\n".join(hyp))
     w("")
     w("## Figures\n")
@@ -362,6 +385,8 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
             ("fig9_switch_on_ringing.png", "Fig. 9 (not in the paper): the outer-mass radius once per forcing "
                                            "period from the switch-on, for every case"),
             ("fig2_angular_reading.png", "Fig. 2's points under the reading 'f′ angular' (model f = 1.38/2π = 0.22)"),
-            ("network_a4.8_f1.38_angular.gif", "multimedia view of the same, two forcing periods")):
+            ("network_a4.8_f1.38_angular.gif", "multimedia view of the same, two forcing periods"),
+            ("fig2_half_frequency_reading.png", "Fig. 2's points under the reading 'f′/2' (model f = 0.69)"),
+            ("network_a4.8_f1.38_half.gif", "multimedia view of the same, four forcing periods")):
         w(f"**{cap}.** The panel titles give the class the model shows.\n\n![{name}](figures/{name})\n")
     return "\n".join(L) + "\n"
