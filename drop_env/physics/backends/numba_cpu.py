@@ -186,6 +186,26 @@ def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, f
                 dq[c, fixed_idx[m], l] = 0.0
 
 
+@njit(inline="always", **_jit)
+def _combine(out, base, flat_k, w, n_terms, h):
+    """out = base + h Σ_{r < n_terms} w[r] k[r], the copy fused with the first term."""
+    fresh = True
+    for r in range(n_terms):
+        c = h * w[r]
+        if c == 0.0:
+            continue
+        if fresh:
+            for z in range(out.shape[0]):
+                out[z] = base[z] + c * flat_k[r, z]
+            fresh = False
+        else:
+            for z in range(out.shape[0]):
+                out[z] += c * flat_k[r, z]
+    if fresh:
+        for z in range(out.shape[0]):
+            out[z] = base[z]
+
+
 @njit(**_jit)
 def _failure(energy, min_lam, energy_ref, min_stretch, max_growth):
     if not (math.isfinite(energy) and math.isfinite(min_lam)):
@@ -282,26 +302,14 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
             continue
 
         for st in range(1, S):
-            for z in range(size):
-                flat_stage[z] = flat_cur[z]
-            for r in range(st):
-                w = h * ta[st, r]
-                if w != 0.0:
-                    for z in range(size):
-                        flat_stage[z] += w * flat_k[r, z]
+            _combine(flat_stage, flat_cur, flat_k, ta[st], st, h)
             for l in range(L):
                 sph[l] = ph[l] + tc[st] * h * lane_omega[l]
             _derivative(law, False, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                         forcing, min_lam, pot, scratch, springs)
 
         # The new state goes into the buffer of the previous one, then the two swap.
-        for z in range(size):
-            flat_prev[z] = flat_cur[z]
-        for r in range(S):
-            w = h * tb[r]
-            if w != 0.0:
-                for z in range(size):
-                    flat_prev[z] += w * flat_k[r, z]
+        _combine(flat_prev, flat_cur, flat_k, tb, S, h)
         for l in range(L):
             prev_ph[l] = ph[l]
             if alive[l]:
