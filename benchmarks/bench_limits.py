@@ -51,9 +51,9 @@ def main():
     rsqrt_ns = per_element(_rsqrt)
     fma_ns = per_element(_fma)
     # Default scene, RK4: per stage 120 springs and 49 forced masses each take one 1/sqrt;
-    # about 18,200 flops per substep (docs/PERFORMANCE.md counts them).
+    # about 17,900 flops per substep (docs/PERFORMANCE.md counts them).
     divider_floor = 4 * (120 + 49) * rsqrt_ns
-    flop_floor = 18_200 / 2 * fma_ns
+    flop_floor = 17_900 / 2 * fma_ns
     out = {"rsqrt_ns_per_element": rsqrt_ns, "fma_ns_per_element": fma_ns,
            "substep_floor_divider_ns": divider_floor, "substep_floor_flops_ns": flop_floor}
     print(f"1/sqrt(x), vectorised:            {rsqrt_ns:6.3f} ns per element")

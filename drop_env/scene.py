@@ -51,7 +51,7 @@ class Scene:
             raise ValueError(f"network={self.network!r} must be a NetworkSpec, e.g. NetworkSpec(rule='triangulated')")
         if self.damping not in DAMPING_LAWS:
             raise ValueError(f"unknown damping law {self.damping!r}; use one of {DAMPING_LAWS}")
-        if not (isinstance(self.b, (int, float)) and math.isfinite(self.b) and self.b >= 0):
+        if isinstance(self.b, bool) or not (isinstance(self.b, (int, float)) and math.isfinite(self.b) and self.b >= 0):
             raise ValueError(f"b={self.b!r} must be a finite number >= 0 (the paper uses b′ = 1)")
         if self.integrator not in TABLEAUS:
             raise ValueError(f"unknown integrator {self.integrator!r}; use one of {tuple(TABLEAUS)}")

@@ -43,6 +43,7 @@ def test_wrong_shapes_of_a_and_f(kernel, state, a, f, match):
 @pytest.mark.parametrize("kwargs, match", [
     (dict(b=np.nan), r"b=nan"),
     (dict(b=-1.0), r"b=-1\.0"),
+    (dict(b=True), r"b=True"),  # a flag is not a damping constant
     (dict(dt=np.nan), r"dt=nan .*0\.001"),
     (dict(dt=-1e-3), r"dt=-0\.001"),
     (dict(dt=0.0), r"dt=0\.0"),
@@ -129,3 +130,11 @@ def test_n_steps_must_be_whole_samples(kernel, state):
         kernel.advance(state, -10, 1.0, 1.0)
     with pytest.raises(ValueError, match=r"n_steps=10\.0"):
         kernel.advance(state, 10.0, 1.0, 1.0)
+
+
+def test_start_phase_may_be_negative_and_is_wrapped(kernel):
+    # A phase is an angle: -π/2 is the same forcing as 3π/2; only non-finite phases are refused.
+    st = kernel.initial_state(2, phase=[-np.pi / 2, 3 * np.pi / 2])
+    assert np.allclose(st.phase, 3 * np.pi / 2, rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match=r"phase=nan"):
+        kernel.initial_state(1, phase=np.nan)

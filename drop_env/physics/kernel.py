@@ -18,15 +18,17 @@ from .state import Rollout, State
 from .tableaus import get_tableau
 
 
-def _as_batch(name: str, value, batch: int, hint: str) -> np.ndarray:
+def _as_batch(name: str, value, batch: int, hint: str, low: float | None = 0.0) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(batch, float(arr))
     if arr.shape != (batch,):
         raise ValueError(f"{name} has shape {arr.shape}; give a number or an array of shape ({batch},)")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        bad = float(arr[~(np.isfinite(arr) & (arr >= 0))][0])  # a plain float reads as 'nan', not 'np.float64(nan)'
-        raise ValueError(f"{name}={bad!r} is not a finite number >= 0; {hint}")
+    ok = np.isfinite(arr) & (arr >= (-np.inf if low is None else low))
+    if not np.all(ok):
+        bad = float(arr[~ok][0])  # a plain float reads as 'nan', not 'np.float64(nan)'
+        bound = "" if low is None else f" >= {low:g}"
+        raise ValueError(f"{name}={bad!r} is not a finite number{bound}; {hint}")
     return arr
 
 
@@ -79,7 +81,7 @@ class Kernel:
         fixed = self.network.fixed
         pos[:, fixed] = self.network.positions[fixed]
         vel[:, fixed] = 0.0
-        ph = np.mod(_as_batch("phase", phase, batch, "give the forcing phase in radians"), 2 * np.pi)
+        ph = np.mod(_as_batch("phase", phase, batch, "give the forcing phase in radians", low=None), 2 * np.pi)
         return State(
             positions=pos, velocities=vel, phase=ph,
             step=np.zeros(batch, np.int64), status=np.zeros(batch, np.int8),

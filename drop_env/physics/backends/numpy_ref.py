@@ -30,6 +30,12 @@ class NumpyKernel(Kernel):
         return code, energy
 
     def _advance(self, st, n_steps, a, omega, record):
+        # A member that blows up makes inf/NaN on its way: the checks report it, so
+        # numpy's warnings about it would only be noise.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            self._run(st, n_steps, a, omega, record)
+
+    def _run(self, st, n_steps, a, omega, record):
         sc, net = self.scene, self.network
         h = sc.dt
 
