@@ -50,9 +50,11 @@ def plot_runs(runs: dict[str, list[list[dict]]], path: str | Path, title: str, b
         else:  # one run: its episodes too
             ax.plot([e["timesteps"] for e in seeds[0]], [e["return"] for e in seeds[0]], ".",
                     color=line.get_color(), alpha=0.25, ms=3)
-    styles = iter(["--", ":", "-.", (0, (5, 1)), (0, (1, 3))])
+    styles = iter(zip(["--", ":", "-.", (0, (5, 2, 1, 2)), (0, (1, 3))],
+                      ["0.35", "tab:red", "tab:green", "tab:purple", "tab:brown"]))
     for label, value in (references or {}).items():
-        ax.axhline(value, color="0.3", ls=next(styles, "--"), lw=1.2, label=label)
+        ls, colour = next(styles, ("--", "0.35"))
+        ax.axhline(value, color=colour, ls=ls, lw=1.3, label=label)
     ax.set_xlabel("env steps")
     ax.set_ylabel("training episode return")
     ax.set_title(title, fontsize=10)

@@ -129,6 +129,48 @@ def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep
             cached(d / f"eval-{tag}.json", lambda: evaluate(env_id, [load_policy(run_dir)], episodes))
 
 
+def selected_variant(cache: Path, env_id: str) -> str | None:
+    """The sweep variant with the highest training return over the last 20 % of steps
+    (chosen on training, not on the evaluation episodes); None when the default is best."""
+    from .ppo import read_episodes
+
+    d, sd = cache / short(env_id), cache / "sweep" / short(env_id)
+    if not (d / "ppo-s0" / "episodes.csv").exists():
+        return None
+    scores = {None: _late(read_episodes(d / "ppo-s0" / "episodes.csv"))}
+    for name in SWEEP:
+        path = sd / name.replace(" ", "-") / "episodes.csv"
+        if path.exists():
+            scores[name] = _late(read_episodes(path))
+    return max(scores, key=lambda k: scores[k])
+
+
+def tuned_dirs(cache: Path, env_id: str, variant: str, seeds: int) -> list[Path]:
+    """Seed 0 of the tuned PPO is the sweep's run of the variant; seeds 1.. are new runs."""
+    tag = variant.replace(" ", "-")
+    return [cache / "sweep" / short(env_id) / tag] + [cache / short(env_id) / f"ppo-tuned-s{s}" for s in range(1, seeds)]
+
+
+def tuned_runs(cache: Path, seeds: int, timesteps: int, episodes: int) -> None:
+    """The selected variant of each id over all seeds, scored like the default."""
+    from .evaluate import evaluate
+    from .ppo import load_policy
+
+    for env_id in IDS:
+        variant = selected_variant(cache, env_id)
+        d = cache / short(env_id)
+        (d / "tuned.json").write_text(json.dumps({"variant": variant}))
+        if variant is None:
+            log(f"{env_id}: the default hyperparameters train best; no tuned runs")
+            continue
+        dirs = tuned_dirs(cache, env_id, variant, seeds)
+        cfg = cache / "sweep" / short(env_id) / f"{variant.replace(' ', '-')}.yml"
+        for s, run_dir in enumerate(dirs[1:], start=1):
+            log(f"{env_id}: tuned PPO ({variant}) seed {s}")
+            train_run(run_dir, env_id, s, timesteps, episodes, cfg)
+        cached(d / "eval-ppo-tuned.json", lambda: evaluate(env_id, [load_policy(x) for x in dirs], episodes))
+
+
 def _grid(env_id: str) -> dict:
     from .baselines import grid_search_constant
 
@@ -201,10 +243,11 @@ def report(cache: Path, seeds: int) -> str:
             continue
         grid = json.loads((d / "grid.json").read_text())
         rows = {}
-        for name in BASELINES + ("ppo",):
+        for name in BASELINES + ("ppo", "ppo-tuned"):
             p = d / f"eval-{name}.json"
             if p.exists():
                 rows[name] = json.loads(p.read_text())
+        tuned = json.loads((d / "tuned.json").read_text())["variant"] if (d / "tuned.json").exists() else None
         trains = [json.loads((d / f"ppo-s{s}" / "train.json").read_text()) for s in range(seeds)
                   if (d / f"ppo-s{s}" / "train.json").exists()]
         lines += [f"## {env_id} (default target: {_env_defaults(env_id)})", ""]
@@ -215,7 +258,8 @@ def report(cache: Path, seeds: int) -> str:
                   "|---|---|---|---|---|---|---|---|"]
         for name, r in rows.items():
             label = {"best-constant": f"best constant (a′={grid['best_a']:.2f}, f′={grid['best_f']:.2f})",
-                     "ppo": f"PPO ({len(trains)} seeds)"}.get(name, name)
+                     "ppo": f"PPO, initial hyperparameters ({len(trains)} seeds)",
+                     "ppo-tuned": f"PPO, tuned: {tuned} ({r['seeds']} seeds)"}.get(name, name)
             lines.append(f"| {label} | {_fmt(r)} | {r['iqm']:.1f} | {r['median']:.1f} | "
                          f"{', '.join(f'{m:.1f}' for m in r['seed_means'])} | {r['task_per_step']:.3f} | "
                          f"{r['blow_ups']} | {r['seconds']:.0f} s |")
@@ -237,20 +281,27 @@ def report(cache: Path, seeds: int) -> str:
                       f"including the kernel's first compilation and PPO's updates), "
                       f"{min(rate):.0f}–{max(rate):.0f} env steps/s on this machine (2 shared CPU cores, "
                       f"device {trains[0]['device']}).", ""]
-            episodes = [read_episodes(d / f"ppo-s{s}" / "episodes.csv") for s in range(len(trains))]
+            curves = {"PPO, initial": [read_episodes(d / f"ppo-s{s}" / "episodes.csv") for s in range(len(trains))]}
+            if tuned and "ppo-tuned" in rows:
+                dirs = tuned_dirs(cache, env_id, tuned, rows["ppo-tuned"]["seeds"])
+                curves[f"PPO, {tuned}"] = [read_episodes(x / "episodes.csv") for x in dirs]
+                tt = [json.loads((x / "train.json").read_text()) for x in dirs]
+                lines += [f"Tuned PPO ({tuned}): wall time {min(t['wall_s'] for t in tt):.0f}–"
+                          f"{max(t['wall_s'] for t in tt):.0f} s per seed, {min(t['env_steps_per_s'] for t in tt):.0f}–"
+                          f"{max(t['env_steps_per_s'] for t in tt):.0f} env steps/s.", ""]
             refs = {f"{n} (eval mean)": rows[n]["mean"] for n in BASELINES if n in rows}
-            fig = plot_runs({"PPO training episodes": episodes}, FIGURES / f"baselines_{short(env_id)}.png",
-                            f"{env_id}: PPO learning curve, mean and min–max over {len(trains)} seeds",
-                            references=refs)
+            fig = plot_runs(curves, FIGURES / f"baselines_{short(env_id)}.png",
+                            f"{env_id}: PPO learning curves, mean and min–max over seeds", references=refs)
             lines += [f"![learning curves](figures/{fig.name})", "",
                       f"*PPO's training episode returns (stochastic actions) binned by env steps: the line is "
                       f"the mean over {len(trains)} seeds, the band their min–max; the horizontal lines are "
                       f"the baselines' evaluation means.*", ""]
-        if "ppo" in rows and "best-constant" in rows:
-            ppo, best = rows["ppo"], rows["best-constant"]
-            verdict = ("beats" if ppo["iqm"] > best["iqm"] and ppo["mean"] > best["mean"] else "does NOT beat")
-            lines += [f"**Verdict:** at this budget PPO {verdict} the best constant forcing "
-                      f"(IQM {ppo['iqm']:.1f} vs {best['iqm']:.1f}, mean {ppo['mean']:.1f} vs {best['mean']:.1f}).", ""]
+        for key, label in (("ppo", "PPO with the initial hyperparameters"), ("ppo-tuned", f"PPO tuned ({tuned})")):
+            if key in rows and "best-constant" in rows:
+                ppo, best = rows[key], rows["best-constant"]
+                verdict = "beats" if ppo["iqm"] > best["iqm"] and ppo["mean"] > best["mean"] else "does NOT beat"
+                lines += [f"**Verdict:** at this budget {label} {verdict} the best constant forcing "
+                          f"(IQM {ppo['iqm']:.1f} vs {best['iqm']:.1f}, mean {ppo['mean']:.1f} vs {best['mean']:.1f}).", ""]
     for env_id in IDS:
         lines += _sweep_section(cache, env_id)
     return "\n".join(lines) + "\n"
@@ -280,6 +331,10 @@ def _sweep_section(cache: Path, env_id: str) -> list[str]:
         lines.append(f"| {name} | {_fmt(r)} | {r['iqm']:.1f} | {_late(eps):.1f} |")
     fig = plot_runs({name: [eps] for name, _, eps in rows}, FIGURES / f"baselines_sweep_{short(env_id)}.png",
                     f"{env_id}: tuning sweep, seed 0")
+    chosen = selected_variant(cache, env_id)
+    lines += ["", "Selected by the training return over the last 20 % of steps (not by the evaluation): "
+              + (f"**{chosen}**, run over all seeds as the tuned PPO of the table above."
+                 if chosen else "**the default**; no tuned runs.")]
     return lines + ["", f"![tuning sweep](figures/{fig.name})", "",
                     "*Training episode returns of each variant, one seed each: with the seed-to-seed spread "
                     "of the table above, differences smaller than that are noise, not evidence.*", ""]
@@ -306,6 +361,8 @@ def main(argv=None) -> int:
     cache = Path(args.cache)
     if not args.report_only:
         run_all(cache, args.seeds, args.episodes, args.timesteps, not args.no_sweep)
+        if not args.no_sweep:
+            tuned_runs(cache, args.seeds, args.timesteps, args.episodes)
     text = report(cache, args.seeds)
     if args.notes and Path(args.notes).exists():
         text += "\n" + Path(args.notes).read_text()
