@@ -326,12 +326,21 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
 
 
 @njit(**_jit)
-def _run_chunks(law, Q, phase, step, status, fail_step, energy_ref, amp,
-                omega, n_steps, h, ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc,
-                min_stretch, max_growth, every, rec, RQ, RE, RP, chunk, first, last):
-    """Chunks first..last-1 of the batch, one after the other (one thread's share)."""
+def _run_chunks(law, state, drive, net, tableau, params, records, first, last):
+    """Chunks first..last-1 of the batch, one after the other (one thread's share).
+
+    state = (Q, phase, step, status, fail_step, energy_ref), drive = (amp, omega),
+    net = (ei, ej, rest, irest, fixed_idx), tableau = (a, b, c), params = (n_steps, h,
+    b′, forcing, min_stretch, max_growth, record_every, chunk), records = (rec, RQ, RE, RP).
+    """
     # One compiled (and cached) kernel per damping law: the law becomes a constant.
     literally(law)
+    Q, phase, step, status, fail_step, energy_ref = state
+    amp, omega = drive
+    ei, ej, rest, irest, fixed_idx = net
+    ta, tb, tc = tableau
+    n_steps, h, b, forcing, min_stretch, max_growth, every, chunk = params
+    rec, RQ, RE, RP = records
     B = Q.shape[2]
     for c in range(first, last):
         b0 = c * chunk
@@ -339,6 +348,32 @@ def _run_chunks(law, Q, phase, step, status, fail_step, energy_ref, amp,
                    amp, omega, b0, min(chunk, B - b0), n_steps, h, ei, ej, rest, irest,
                    fixed_idx, b, forcing, ta, tb, tc, min_stretch, max_growth, every, rec,
                    RQ, RE, RP)
+
+
+# One entry point per damping law, each passing its law as a constant: the literal is then
+# resolved once, when numba compiles the entry point, instead of at every call from Python
+# (where ``literally`` goes through the compiler's dispatch, ~15 ms a call).
+@njit(**_jit)
+def _run_none(state, drive, net, tableau, params, records, first, last):
+    _run_chunks(0, state, drive, net, tableau, params, records, first, last)
+
+
+@njit(**_jit)
+def _run_axial(state, drive, net, tableau, params, records, first, last):
+    _run_chunks(1, state, drive, net, tableau, params, records, first, last)
+
+
+@njit(**_jit)
+def _run_relative(state, drive, net, tableau, params, records, first, last):
+    _run_chunks(2, state, drive, net, tableau, params, records, first, last)
+
+
+@njit(**_jit)
+def _run_paper_eq7(state, drive, net, tableau, params, records, first, last):
+    _run_chunks(3, state, drive, net, tableau, params, records, first, last)
+
+
+RUNNERS = {"none": _run_none, "axial": _run_axial, "relative": _run_relative, "paper-eq7": _run_paper_eq7}
 
 
 def matching_order(edges: np.ndarray) -> np.ndarray:
@@ -403,7 +438,7 @@ class NumbaKernel(Kernel):
         self._rest = np.array(net.rest_lengths[order], dtype=float)
         self._irest = 1.0 / self._rest
         self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
-        self._law = LAWS[scene.damping]
+        self._run = RUNNERS[scene.damping]
         tab = self.tableau
         self._tab = tuple(np.array(t, dtype=float) for t in (tab.a, tab.b, tab.c))
         self._max_growth = scene.stability.max_energy_growth * int((~net.fixed).sum())
@@ -422,17 +457,18 @@ class NumbaKernel(Kernel):
         threads = self.threads or numba.get_num_threads()
         chunk = _chunk_size(B, threads, self.chunk)
         n_chunks = -(-B // chunk)
-        args = (self._law, Q, st.phase, st.step, st.status, st.fail_step,
-                st.energy_ref, np.ascontiguousarray(a), np.ascontiguousarray(omega), n_steps, sc.dt,
-                self._ei, self._ej, self._rest, self._irest, self._fixed, float(sc.b),
-                bool(sc.forcing), *self._tab, sc.stability.min_stretch, self._max_growth,
-                sc.record_every, rec, RQ, RE, RP, chunk)
+        args = ((Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref),
+                (np.ascontiguousarray(a), np.ascontiguousarray(omega)),
+                (self._ei, self._ej, self._rest, self._irest, self._fixed), self._tab,
+                (int(n_steps), float(sc.dt), float(sc.b), bool(sc.forcing), float(sc.stability.min_stretch),
+                 float(self._max_growth), int(sc.record_every), int(chunk)),
+                (rec, RQ, RE, RP))
         workers = min(threads, n_chunks)
         if workers == 1:
-            _run_chunks(*args, 0, n_chunks)
+            self._run(*args, 0, n_chunks)
         else:
             bounds = np.linspace(0, n_chunks, workers + 1).round().astype(int)
-            list(_pool(workers).map(lambda k: _run_chunks(*args, bounds[k], bounds[k + 1]), range(workers)))
+            list(_pool(workers).map(lambda k: self._run(*args, bounds[k], bounds[k + 1]), range(workers)))
         qt = Q.transpose(2, 1, 0)  # (B, N, 4)
         st.positions[...] = qt[..., 0:2]
         st.velocities[...] = qt[..., 2:4]
