@@ -33,7 +33,7 @@ class PPOConfig:
 
     policy: str = "MlpPolicy"
     n_envs: int = 16
-    n_timesteps: int = 24576
+    n_timesteps: int = 40960
     n_steps: int = 128
     batch_size: int = 256
     n_epochs: int = 10

@@ -8,12 +8,13 @@
 # action acts within a few control intervals and the locking window spans ~20 of them, so
 # a short horizon (gamma 0.95) suffices; the observation mixes radii deviations of ~0.01
 # with a′ up to 8, so observations are normalised; rewards lie in [0, 1] (a blow-up -10),
-# so they are not. A rollout of 16 x 128 steps is ~10 episodes; 24576 steps (12 rollouts)
-# keep `python train.py` within ~5 minutes on 2 shared cores (docs/BASELINES.md).
+# so they are not. A rollout of 16 x 128 steps is ~10 episodes; 40960 steps (20 rollouts)
+# are the budget of docs/BASELINES.md and take `python train.py` ~40 s on 2 cores with the
+# current kernel (~6 minutes under heavy load with the earlier one).
 default: &default
   policy: MlpPolicy
   n_envs: 16
-  n_timesteps: 24576
+  n_timesteps: 40960
   n_steps: 128
   batch_size: 256
   n_epochs: 10
@@ -31,8 +32,19 @@ default: &default
     norm_reward: false
   env_kwargs: {}
 
+# The per-id changes below are the winners of the tuning sweep in docs/BASELINES.md
+# (selected on training returns, then run over 3 seeds); the rest is the default block.
 drop_env/DropLocking-v0:
   <<: *default
+  # The lock score stays 0 for ~57 steps after a forcing is switched on, so exploration
+  # must hold an action for that long: gSDE's noise, drawn once per rollout, does; a
+  # fresh Gaussian draw every step never finds a reward (initial block: 0 on 3 seeds).
+  use_sde: true
+  sde_sample_freq: -1
 
 drop_env/DropPolygon-v0:
   <<: *default
+  # A narrower initial policy (std e^-1) keeps the strong forcing the task rewards.
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0

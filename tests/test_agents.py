@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from agents import baselines
 from agents.env_factory import UserError, check_env_id, parse_env_kwargs
@@ -59,9 +60,10 @@ def test_hyperparameter_file_blocks_and_errors(tmp_path):
     assert cfg.normalize == {"norm_obs": True, "norm_reward": False}
     assert cfg.rollout_steps == cfg.n_steps * cfg.n_envs
     assert "n_envs" not in cfg.ppo_kwargs() and cfg.ppo_kwargs()["gamma"] == cfg.gamma
-    # an id without a block of its own gets the default block
-    assert PPOConfig.from_file(DEFAULT_FILE, "CartPole-v1") == PPOConfig.from_dict(
-        {k: v for k, v in cfg.to_dict().items()})
+    # an id without a block of its own gets the default block; an id's block overrides it
+    default = PPOConfig.from_dict(yaml.safe_load(DEFAULT_FILE.read_text())["default"])
+    assert PPOConfig.from_file(DEFAULT_FILE, "CartPole-v1") == default
+    assert cfg.use_sde and not default.use_sde
     bad = tmp_path / "bad.yml"
     bad.write_text("drop_env/DropLocking-v0:\n  learning_rat: 0.001\n")
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['learning_rat'\]"):
