@@ -104,19 +104,24 @@ def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep
             cached(d / f"eval-{name}.json", lambda: evaluate(env_id, [pol] * seeds, episodes))
         log(f"{env_id}: task score under the best constant forcing, step by step")
         cached(d / "onset.json", lambda: _onset(env_id, grid["best_action"]))
+    # PPO's initial hyperparameters are the file's default block for every id (its
+    # per-id blocks hold the sweep's winners, which the tuned runs below reproduce)
+    base = yaml.safe_load(DEFAULT_FILE.read_text())
+    initial = cache / "initial.yml"
+    initial.parent.mkdir(parents=True, exist_ok=True)
+    initial.write_text(yaml.safe_dump({env_id: base["default"] for env_id in IDS}, sort_keys=False))
     for env_id in IDS:
         d = cache / short(env_id)
         for s in range(seeds):
             log(f"{env_id}: PPO seed {s}")
-            train_run(d / f"ppo-s{s}", env_id, s, timesteps, episodes)
+            train_run(d / f"ppo-s{s}", env_id, s, timesteps, episodes, initial)
         log(f"{env_id}: PPO evaluation")
         cached(d / "eval-ppo.json",
                lambda: evaluate(env_id, [load_policy(d / f"ppo-s{s}") for s in range(seeds)], episodes))
     if not sweep:
         return
-    base = yaml.safe_load(DEFAULT_FILE.read_text())
     for env_id in IDS:
-        block = {**base["default"], **base.get(env_id, {})}
+        block = base["default"]
         for name, change in SWEEP.items():
             tag = name.replace(" ", "-")
             d = cache / "sweep" / short(env_id)
@@ -324,8 +329,9 @@ def _sweep_section(cache: Path, env_id: str) -> list[str]:
     if len(rows) < 2:
         return []
     lines = [f"### Tuning sweep on {env_id}", "",
-             "Seed 0, the same budget; each variant changes one thing of `agents/hyperparams.yml`, scored on "
-             "seed 0's evaluation episodes (E episodes, so the default's row is PPO seed 0 of the table above).", "",
+             "Seed 0, the same budget; each variant changes one thing of the default block of "
+             "`agents/hyperparams.yml` (the initial hyperparameters), scored on seed 0's evaluation episodes "
+             "(so the default's row is PPO seed 0 of the table above).", "",
              "| variant | return mean ± std | IQM | training return, last 20 % of steps |", "|---|---|---|---|"]
     for name, r, eps in rows:
         lines.append(f"| {name} | {_fmt(r)} | {r['iqm']:.1f} | {_late(eps):.1f} |")
