@@ -91,7 +91,10 @@ def resolve(args: Args) -> dict:
         run["hyperparams"] = PPOConfig.from_dict(run["hyperparams"]).to_dict()  # checked again
         return run
     check_env_id(args.env)
-    cfg = PPOConfig.from_file(args.config, args.env).override(n_envs=args.n_envs, n_timesteps=args.timesteps)
+    try:
+        cfg = PPOConfig.from_file(args.config, args.env).override(n_envs=args.n_envs, n_timesteps=args.timesteps)
+    except ValueError as e:  # a bad file or value: the user's to fix, not a traceback
+        raise UserError(str(e)) from None
     env_kwargs = {**parse_env_kwargs(cfg.env_kwargs), **parse_env_kwargs(args.env_kwargs)}
     if args.device not in ("auto", "cpu", "cuda") and not args.device.startswith("cuda:"):
         raise UserError(f"--device {args.device!r}: use auto, cpu or cuda")

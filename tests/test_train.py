@@ -107,6 +107,8 @@ def test_resume_after_interruption_equals_an_uninterrupted_run(tiny_config, tmp_
     (["--env-kwargs", "target_ratio=0"], "target_ratio=0 must be an integer >= 1"),
     (["--env-kwargs", "{bad json"], "is not valid JSON"),
     (["--env-kwargs", "no_such_option=1"], "unknown keyword argument(s) ['no_such_option']"),
+    (["--config", "/no/such.yml"], "--config '/no/such.yml' is not a file"),
+    (["--n-envs", "0"], "n_envs=0 must be a positive integer"),
 ])
 def test_bad_input_exits_2_with_a_clear_message(extra, message, tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "train.py"), "--out", str(tmp_path / "x"), *extra],
