@@ -40,9 +40,24 @@ def wrap_env(venv, cfg: PPOConfig):
     return venv
 
 
+class CheckpointedPPO(PPO):
+    """PPO that remembers the RNG states at the start of each rollout collection.
+
+    With gSDE, collection begins by drawing the exploration matrix (before any callback
+    runs), so a checkpoint taken at the rollout's start must restore the RNGs as they were
+    before that draw for the resumed run to draw the same matrix."""
+
+    def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps):
+        self.rng_at_rollout_start = rng_state()
+        return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+
+    def _excluded_save_params(self) -> list[str]:
+        return super()._excluded_save_params() + ["rng_at_rollout_start"]
+
+
 def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: str | None) -> PPO:
-    return PPO(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
-               **cfg.ppo_kwargs())
+    return CheckpointedPPO(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
+                           **cfg.ppo_kwargs())
 
 
 # -- the env stack, pickled piece by piece (VecMonitor itself does not pickle) ------------
@@ -99,7 +114,8 @@ def read_episodes(path: Path) -> list[dict]:
                 for r in csv.DictReader(fh)]
 
 
-def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict) -> Path:
+def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict,
+                    at_rollout_start: bool = False) -> Path:
     """Write checkpoint ``step-<n>`` completely, then point ``latest`` at it (an atomic
     rename), then delete older ones: a kill at any moment leaves a whole checkpoint."""
     root = Path(run_dir) / CHECKPOINTS
@@ -112,7 +128,8 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
     with open(tmp / "env.pkl", "wb") as fh:
         pickle.dump(env_snapshot(model.get_env()), fh)
     with open(tmp / "rng.pkl", "wb") as fh:
-        pickle.dump(rng_state(), fh)
+        # inside a rollout's start the states from before its first draws; at the end the current ones
+        pickle.dump(getattr(model, "rng_at_rollout_start", None) if at_rollout_start else rng_state(), fh)
     write_episodes(tmp / "episodes.csv", episodes)
     (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, **extra}, indent=2))
     final = root / name
@@ -141,7 +158,7 @@ def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tup
     with open(path / "env.pkl", "rb") as fh:
         venv = env_restore(pickle.load(fh))
     # force_reset=False keeps the saved last observation: the env continues mid-episode
-    model = PPO.load(path / "model.zip", env=venv, device=device, force_reset=False)
+    model = CheckpointedPPO.load(path / "model.zip", env=venv, device=device, force_reset=False)
     model.tensorboard_log = tensorboard_log
     with open(path / "rng.pkl", "rb") as fh:
         set_rng_state(pickle.load(fh))  # after loading: building the policy draws weights
@@ -170,7 +187,7 @@ class TrainingCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         if self.num_timesteps - self.last_checkpoint >= self.every:
-            save_checkpoint(self.run_dir, self.model, self.episodes, self.extra_state())
+            save_checkpoint(self.run_dir, self.model, self.episodes, self.extra_state(), at_rollout_start=True)
             self.last_checkpoint = self.num_timesteps
 
     def _on_step(self) -> bool:

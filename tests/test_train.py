@@ -29,10 +29,9 @@ TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 192, "n_steps": 16, "
 ROLLOUT = 64
 
 
-@pytest.fixture
-def tiny_config(tmp_path) -> Path:
+def _config(tmp_path: Path, use_sde: bool = False) -> Path:
     path = tmp_path / "tiny.yml"
-    path.write_text(yaml.safe_dump({ENV: TINY}))
+    path.write_text(yaml.safe_dump({ENV: {**TINY, "use_sde": use_sde}}))
     return path
 
 
@@ -46,7 +45,8 @@ def _params(path: Path) -> dict:
     return {k: v.detach().numpy().copy() for k, v in model.policy.state_dict().items()}
 
 
-def test_train_end_to_end_subprocess(tiny_config, tmp_path):
+def test_train_end_to_end_subprocess(tmp_path):
+    tiny_config = _config(tmp_path)
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, str(ROOT / "train.py"), *_args(tiny_config, out)], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
@@ -69,7 +69,11 @@ def test_train_end_to_end_subprocess(tiny_config, tmp_path):
     assert f"-> {out}" in proc.stdout
 
 
-def test_resume_after_interruption_equals_an_uninterrupted_run(tiny_config, tmp_path, monkeypatch):
+@pytest.mark.parametrize("use_sde", [False, True], ids=["gaussian", "gSDE"])
+def test_resume_after_interruption_equals_an_uninterrupted_run(use_sde, tmp_path, monkeypatch):
+    # gSDE draws its noise at each rollout's start, before any callback: the case a
+    # checkpoint taken there must get right
+    tiny_config = _config(tmp_path, use_sde)
     straight = tmp_path / "straight"
     assert train.main(_args(tiny_config, straight)) == 0
 
