@@ -104,44 +104,37 @@ def _radial(q, n, l, s):
 
 
 @njit(**_jit, **_noalias_option())
-def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, forcing, min_lam, pot,
+def _derivative(law, check, q, acc, ph, amp, ei, ej, rest, irest, fixed_idx, b, forcing, min_lam, pot,
                 sin_amp, springs):
-    """dq = (vx, vy, ax, ay) at state q (4, N, L) and forcing phases ph (L,); with
+    """Accelerations acc (2, N, L) at state q (4, N, L) and forcing phases ph (L,); with
     ``check`` also each member's smallest stretch and potential energy. ``law`` and
-    ``check`` are compile-time constants, so no branch on them sits in the loops. ``sin_amp`` (L,) and
-    ``springs`` (4, E) are scratch space. No array written here may share memory with another argument
-    (compiled with noalias)."""
+    ``check`` are compile-time constants, so no branch on them sits in the loops.
+    ``sin_amp`` (L,) and ``springs`` (4, E) are scratch space. No array written here may
+    share memory with another argument (compiled with noalias)."""
     _, N, L = q.shape
-    # The velocities, then the forcing starts the accelerations (one pass over the masses
-    # instead of a zero fill and a forcing pass). With one member, loops over members
-    # would cost a vector-loop set-up per mass.
+    # The forcing starts the accelerations (one pass over the masses instead of a zero
+    # fill and a forcing pass). With one member, loops over members would cost a
+    # vector-loop set-up per mass.
     for l in range(L):
         sin_amp[l] = amp[l] * math.sin(ph[l]) if forcing else 0.0
     if L == 1:
-        for n in range(N):
-            dq[0, n, 0] = q[2, n, 0]
-            dq[1, n, 0] = q[3, n, 0]
         if forcing:
             for n in range(N):
-                dq[2, n, 0], dq[3, n, 0] = _radial(q, n, 0, sin_amp[0])
+                acc[0, n, 0], acc[1, n, 0] = _radial(q, n, 0, sin_amp[0])
         else:
             for n in range(N):
-                dq[2, n, 0] = 0.0
-                dq[3, n, 0] = 0.0
+                acc[0, n, 0] = 0.0
+                acc[1, n, 0] = 0.0
     else:
-        for c in range(2):
-            for n in range(N):
-                for l in range(L):
-                    dq[c, n, l] = q[c + 2, n, l]
         if forcing:
             for n in range(N):
                 for l in range(L):
-                    dq[2, n, l], dq[3, n, l] = _radial(q, n, l, sin_amp[l])
+                    acc[0, n, l], acc[1, n, l] = _radial(q, n, l, sin_amp[l])
         else:
-            for c in range(2, 4):
+            for c in range(2):
                 for n in range(N):
                     for l in range(L):
-                        dq[c, n, l] = 0.0
+                        acc[c, n, l] = 0.0
     if L == 1:
         # One member: the springs vectorise over springs instead (gathers), the forces
         # parked in ``springs`` and added to the masses in a second, serial pass.
@@ -157,10 +150,10 @@ def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, f
         for e in range(E):
             i = ei[e]
             j = ej[e]
-            dq[2, i, 0] += springs[0, e]
-            dq[3, i, 0] += springs[1, e]
-            dq[2, j, 0] -= springs[0, e]
-            dq[3, j, 0] -= springs[1, e]
+            acc[0, i, 0] += springs[0, e]
+            acc[1, i, 0] += springs[1, e]
+            acc[0, j, 0] -= springs[0, e]
+            acc[1, j, 0] -= springs[1, e]
         if check:
             for e in range(E):
                 min_lam[0] = min(min_lam[0], springs[2, e])
@@ -176,31 +169,39 @@ def _derivative(law, check, q, dq, ph, amp, ei, ej, rest, irest, fixed_idx, b, f
                 fx, fy, d2, inv_d = _spring(law, q, i, j, l, ir0, r02, b)
                 if check:
                     min_lam[l], pot[l] = _checked(d2, inv_d, r0, ir0, min_lam[l], pot[l])
-                dq[2, i, l] += fx
-                dq[3, i, l] += fy
-                dq[2, j, l] -= fx
-                dq[3, j, l] -= fy
+                acc[0, i, l] += fx
+                acc[1, i, l] += fy
+                acc[0, j, l] -= fx
+                acc[1, j, l] -= fy
     for m in range(fixed_idx.shape[0]):
         for l in range(L):
-            for c in range(4):
-                dq[c, fixed_idx[m], l] = 0.0
+            acc[0, fixed_idx[m], l] = 0.0
+            acc[1, fixed_idx[m], l] = 0.0
 
 
 @njit(inline="always", **_jit)
-def _combine(out, base, flat_k, w, n_terms, h):
-    """out = base + h Σ_{r < n_terms} w[r] k[r], the copy fused with the first term."""
+def _combine(out, base, flat_states, flat_acc, w, n_terms, h):
+    """out = base + h Σ_{r < n_terms} w[r] (v_r, a_r), v_r the velocities of stage state r
+    (state 0 is base itself) and a_r its accelerations; the copy fused with the first
+    term. The derivative of a position is the stage's own velocity, so it is read
+    where it is instead of being copied into a derivative array."""
+    half = out.shape[0] // 2
     fresh = True
     for r in range(n_terms):
         c = h * w[r]
         if c == 0.0:
             continue
+        v = base if r == 0 else flat_states[r]
+        a = flat_acc[r]
         if fresh:
-            for z in range(out.shape[0]):
-                out[z] = base[z] + c * flat_k[r, z]
+            for z in range(half):
+                out[z] = base[z] + c * v[half + z]
+                out[half + z] = base[half + z] + c * a[z]
             fresh = False
         else:
-            for z in range(out.shape[0]):
-                out[z] += c * flat_k[r, z]
+            for z in range(half):
+                out[z] += c * v[half + z]
+                out[half + z] += c * a[z]
     if fresh:
         for z in range(out.shape[0]):
             out[z] = base[z]
@@ -226,13 +227,13 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
     size = 4 * N * L
     cur = np.ascontiguousarray(Q[:, :, b0:b0 + L])
     prev = cur.copy()
-    stage = np.empty_like(cur)
-    k = np.empty((S, 4, N, L))
+    stages = np.empty((S, 4, N, L))  # stage states; stage 0 is cur itself
+    acc = np.empty((S, 2, N, L))  # and their accelerations
     # Flat views made once: a reshape per use cost more than the loop it served for one member.
     flat_cur = cur.reshape(size)
     flat_prev = prev.reshape(size)
-    flat_stage = stage.reshape(size)
-    flat_k = k.reshape((S, size))
+    flat_stages = stages.reshape((S, size))
+    flat_acc = acc.reshape((S, size // 2))
     kin = np.empty(L)
     scratch = np.empty(L)
     springs = np.empty((4, ei.shape[0]))
@@ -254,7 +255,7 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
             min_lam[l] = np.inf
             pot[l] = 0.0
             kin[l] = 0.0
-        _derivative(law, True, cur, k[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
+        _derivative(law, True, cur, acc[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
                     min_lam, pot, scratch, springs)
         flat_v = flat_cur[size // 2:]
         if L == 1:
@@ -302,14 +303,14 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
             continue
 
         for st in range(1, S):
-            _combine(flat_stage, flat_cur, flat_k, ta[st], st, h)
+            _combine(flat_stages[st], flat_cur, flat_stages, flat_acc, ta[st], st, h)
             for l in range(L):
                 sph[l] = ph[l] + tc[st] * h * lane_omega[l]
-            _derivative(law, False, stage, k[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+            _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                         forcing, min_lam, pot, scratch, springs)
 
         # The new state goes into the buffer of the previous one, then the two swap.
-        _combine(flat_prev, flat_cur, flat_k, tb, S, h)
+        _combine(flat_prev, flat_cur, flat_stages, flat_acc, tb, S, h)
         for l in range(L):
             prev_ph[l] = ph[l]
             if alive[l]:
