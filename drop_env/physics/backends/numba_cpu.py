@@ -2,16 +2,17 @@
 
 A chunk of L members is held as one array q of shape (4, N, L): x, y, vx, vy of every
 mass, the members contiguous. Every per-spring operation then runs over L contiguous
-members and vectorises; the derivative of q is (vx, vy, ax, ay), so a Runge-Kutta stage
-is one array of the same shape and the tableau combinations are flat loops. The batch is
-cut into chunks run in parallel threads, each keeping its state in cache for all n
-substeps of a call, so Python is crossed once per call. A single member (L = 1) takes a
-plain loop over springs instead, which avoids setting up a vector loop per spring.
+members and vectorises. A Runge-Kutta stage keeps its state (4, N, L) and its
+accelerations (2, N, L); the tableau combinations are flat loops over them. The batch is
+cut into chunks run on parallel threads, each keeping its state in cache for all n
+substeps of a call, so Python is crossed once per call. A single member (L = 1) has no
+batch to vectorise over: its springs vectorise over springs instead.
 
 Spring force on mass i, with d = x_j − x_i, Δ = |d|, δ the rest length and λ = Δ/δ:
 (λ − 1/λ²) d/Δ = (1/δ − δ²/Δ³) d, so one 1/√(d·d) per spring is all the spring needs.
-Everything the scene switches off is skipped by branches outside the loops: the damping
-law, the forcing, each record.
+Everything the scene switches off is skipped: the damping law is a compile-time constant
+(0 none, 1 axial, 2 relative, 3 paper-eq7; one compiled kernel each), and the forcing and
+each record are branches outside the loops.
 """
 from __future__ import annotations
 
@@ -52,13 +53,11 @@ def _noalias_option() -> dict:
         return {}
 
 
-LAWS = {"none": 0, "axial": 1, "relative": 2, "paper-eq7": 3}
-
-
 @njit(inline="always", **_jit)
 def _spring(law, q, i, j, l, ir0, r02, b):
     """Force (fx, fy) of one spring on its first mass i, with d·d and 1/Δ for the check.
-    ``law`` is a compile-time constant (see ``_run_chunks``): only its branch is built."""
+    ``law`` (0 none, 1 axial, 2 relative, 3 paper-eq7) is a compile-time constant (see
+    ``_run_chunks``): only its branch is built."""
     dx = q[0, j, l] - q[0, i, l]
     dy = q[1, j, l] - q[1, i, l]
     d2 = dx * dx + dy * dy
