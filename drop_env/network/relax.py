@@ -32,7 +32,7 @@ class Equilibrium:
 def _net_force(net: Network, flat: np.ndarray) -> np.ndarray:
     x = np.zeros((1, net.n_masses, 2))
     x[0, 1:] = flat.reshape(-1, 2)
-    f = accelerations(x, x, np.zeros(1), np.zeros(1), net.edges, net.rest_lengths, net.fixed, "none", 0.0, False)
+    f = accelerations(x, np.zeros_like(x), np.zeros(1), np.zeros(1), net.edges, net.rest_lengths, net.fixed, "none", 0.0, False)
     return f[0, 1:].ravel()
 
 

@@ -45,6 +45,12 @@ class Kernel:
         self.tableau = get_tableau(scene.integrator)
 
     @property
+    def energy_growth_bound(self) -> float:
+        """Energy a member may gain over its start before it counts as blown up: the
+        stability's ``max_energy_growth`` per free mass."""
+        return self.scene.stability.max_energy_growth * int((~self.network.fixed).sum())
+
+    @property
     def start_positions(self) -> np.ndarray:
         if self.scene.start == "relaxed":
             from ..network.relax import relaxed_positions  # relax builds on the physics package

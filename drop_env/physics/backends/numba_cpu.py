@@ -22,11 +22,11 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numba import literally, njit
 
+from ...scene import RECORDABLE
 from ..kernel import Kernel
 from ..stability import COMPRESSED, ENERGY, NONFINITE, OK
 
 CHUNK = 32
-RECORDS = ("positions", "velocities", "energy", "phase")
 TWO_PI = 2.0 * math.pi
 
 # error_model="numpy": a zero-length spring gives inf/NaN (caught by the check) instead of
@@ -441,7 +441,6 @@ class NumbaKernel(Kernel):
         self._run = RUNNERS[scene.damping]
         tab = self.tableau
         self._tab = tuple(np.array(t, dtype=float) for t in (tab.a, tab.b, tab.c))
-        self._max_growth = scene.stability.max_energy_growth * int((~net.fixed).sum())
 
     def _advance(self, st, n_steps, a, omega, record):
         import numba
@@ -450,7 +449,7 @@ class NumbaKernel(Kernel):
         B = st.batch_size
         Q = np.ascontiguousarray(np.concatenate([st.positions, st.velocities], axis=2).transpose(2, 1, 0))
         T = n_steps // sc.record_every if record else 0
-        rec = np.array([name in record for name in RECORDS])
+        rec = np.array([name in record for name in RECORDABLE])
         RQ = np.empty((T, 4, self.network.n_masses, B) if rec[0] or rec[1] else (0, 4, 0, 0))
         RE = np.empty((T, B) if rec[2] else (0, 0))
         RP = np.empty((T, B) if rec[3] else (0, 0))
@@ -461,7 +460,7 @@ class NumbaKernel(Kernel):
                 (np.ascontiguousarray(a), np.ascontiguousarray(omega)),
                 (self._ei, self._ej, self._rest, self._irest, self._fixed), self._tab,
                 (int(n_steps), float(sc.dt), float(sc.b), bool(sc.forcing), float(sc.stability.min_stretch),
-                 float(self._max_growth), int(sc.record_every), int(chunk)),
+                 float(self.energy_growth_bound), int(sc.record_every), int(chunk)),
                 (rec, RQ, RE, RP))
         workers = min(threads, n_chunks)
         if workers == 1:

@@ -21,12 +21,11 @@ class NumpyKernel(Kernel):
         _, dist = spring_vectors(x, net.edges)
         min_lam = (dist / net.rest_lengths).min(axis=1)
         energy = total_energy(x, v, net.edges, net.rest_lengths)
-        growth = stab.max_energy_growth * int((~net.fixed).sum())
         code = np.full(len(x), OK, np.int8)
         finite = np.isfinite(min_lam) & np.isfinite(energy)
         code[~finite] = NONFINITE
         code[finite & (min_lam < stab.min_stretch)] = COMPRESSED
-        code[finite & (min_lam >= stab.min_stretch) & (energy - energy_ref > growth)] = ENERGY
+        code[finite & (min_lam >= stab.min_stretch) & (energy - energy_ref > self.energy_growth_bound)] = ENERGY
         return code, energy
 
     def _advance(self, st, n_steps, a, omega, record):
