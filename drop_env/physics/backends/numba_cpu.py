@@ -39,7 +39,7 @@ def _noalias_option() -> dict:
 
     Without it LLVM cannot know that the state and its derivative are different arrays,
     and guards the vector loop over members with some fifteen run-time overlap checks,
-    paid once per spring: that halved the speed of a chunk of 32 members. numba has the
+    paid once per spring: a third of the spring pass for a chunk of 32 members. numba has the
     flag (its parallel backend sets it) but does not expose it to ``@njit``; this maps it.
     A numba without it runs the same code, only slower.
     """
