@@ -25,8 +25,14 @@ class Scene:
         forcing: whether the radial forcing a′ sin φ ĉ_i acts (off: a′ is ignored and
             nothing of it is computed).
         integrator: a tableau name of :mod:`drop_env.physics.tableaus` (``"rk4"``, the
-            paper's choice, ...).
-        dt: the substep h (the paper uses 0.001).
+            paper's choice, ``"dopri5"``, ``"verlet"`` for undamped runs, ...).
+        dt: the substep h (the paper uses 0.001). With ``adaptive`` it is the interval
+            between the states a run reports (records, env steps): the integrator picks
+            its own steps inside each interval and lands on its end.
+        adaptive: step-size control by the tableau's embedded error estimate (``"dopri5"``
+            or ``"bs32"``); each batch member picks its own steps.
+        rtol, atol: the tolerances of that control: the estimated local error of every
+            coordinate must stay below atol + rtol·|y|.
         start: ``"lattice"`` (layer k on radius k, pre-stressed) or ``"relaxed"`` (the
             static equilibrium of :func:`drop_env.network.relax`).
         record: what to record every ``record_every`` substeps, from ``RECORDABLE``;
@@ -41,6 +47,9 @@ class Scene:
     forcing: bool = True
     integrator: str = "rk4"
     dt: float = 1.0e-3
+    adaptive: bool = False
+    rtol: float = 1.0e-6
+    atol: float = 1.0e-9
     start: str = "lattice"
     record: tuple[str, ...] = ()
     record_every: int = 1
@@ -57,6 +66,19 @@ class Scene:
             raise ValueError(f"unknown integrator {self.integrator!r}; use one of {tuple(TABLEAUS)}")
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and 0 < self.dt <= 0.1):
             raise ValueError(f"dt={self.dt!r} must lie in (0, 0.1]; the paper uses 0.001")
+        tab = TABLEAUS[self.integrator]
+        if not isinstance(self.adaptive, bool):
+            raise ValueError(f"adaptive={self.adaptive!r} must be True or False")
+        if self.adaptive and not tab.adaptive:
+            pairs = tuple(n for n, t in TABLEAUS.items() if t.adaptive)
+            raise ValueError(f"integrator {self.integrator!r} has no error estimate for adaptive=True; use one of {pairs}")
+        for name in ("rtol", "atol"):
+            tol = getattr(self, name)
+            if isinstance(tol, bool) or not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
+                raise ValueError(f"{name}={tol!r} must lie in (0, 1), e.g. rtol=1e-6, atol=1e-9")
+        if tab.position_forces_only and self.damping != "none":
+            raise ValueError(f"integrator {self.integrator!r} needs forces that do not depend on velocity; "
+                             f"use damping='none' (got {self.damping!r}) or another integrator")
         if self.start not in STARTS:
             raise ValueError(f"unknown start {self.start!r}; use one of {STARTS}")
         record = (self.record,) if isinstance(self.record, str) else tuple(self.record)

@@ -93,6 +93,7 @@ class Kernel:
             step=np.zeros(batch, np.int64), status=np.zeros(batch, np.int8),
             fail_step=np.full(batch, -1, np.int64),
             energy_ref=total_energy(pos, vel, self.network.edges, self.network.rest_lengths),
+            rhs_evals=np.zeros(batch, np.int64), step_size=np.full(batch, float(self.scene.dt)),
             dt=self.scene.dt,
         )
 

@@ -8,13 +8,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-OK, NONFINITE, COMPRESSED, ENERGY = 0, 1, 2, 3
+OK, NONFINITE, COMPRESSED, ENERGY, STEP_SIZE = 0, 1, 2, 3, 4
 REASONS = {
     OK: "ok",
     NONFINITE: "non-finite state (NaN or inf in positions or velocities)",
     COMPRESSED: "spring compressed below the floor min_stretch",
     ENERGY: "energy grew beyond max_energy_growth per free mass",
+    STEP_SIZE: "adaptive step size fell below 1e-9·dt (MIN_STEP_FRACTION)",
 }
+
+# An adaptive step smaller than this fraction of dt resolves nothing that a real run
+# needs: the member has met a singularity (a spring collapsing) and is stopped.
+MIN_STEP_FRACTION = 1e-9
 
 
 @dataclass(frozen=True)

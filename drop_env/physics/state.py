@@ -13,7 +13,10 @@ class State:
     """Positions and velocities (B, N, 2), forcing phase φ (B,), and per member the number
     of substeps taken, its status (0 = running, else a code of
     :mod:`drop_env.physics.stability`), the substep at which it stopped (-1 while
-    running) and the energy at the start of its run, against which growth is measured."""
+    running), the energy at the start of its run, against which growth is measured,
+    the force evaluations spent on it (the cost of its run), and the step size the
+    integrator takes next (dt, or the adaptive control's proposal, carried across calls).
+    With an adaptive scene a substep is one interval dt, however many steps it took."""
 
     positions: np.ndarray
     velocities: np.ndarray
@@ -22,6 +25,8 @@ class State:
     status: np.ndarray
     fail_step: np.ndarray
     energy_ref: np.ndarray
+    rhs_evals: np.ndarray
+    step_size: np.ndarray
     dt: float
 
     @property
@@ -53,7 +58,7 @@ class State:
         return replace(self, **{f: getattr(self, f)[idx].copy() for f in _ARRAYS})
 
 
-_ARRAYS = ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref")
+_ARRAYS = ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref", "rhs_evals", "step_size")
 
 
 @dataclass(eq=False)

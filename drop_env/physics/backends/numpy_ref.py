@@ -6,10 +6,9 @@ import numpy as np
 from ..energy import total_energy
 from ..forces import accelerations, spring_vectors
 from ..kernel import Kernel
-from ..stability import COMPRESSED, ENERGY, NONFINITE, OK
+from ..stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ..step_control import error_norm, step_factor
 from ..tableaus import rk_step
-
-TWO_PI = 2.0 * np.pi
 
 
 class NumpyKernel(Kernel):
@@ -28,50 +27,133 @@ class NumpyKernel(Kernel):
         code[finite & (min_lam >= stab.min_stretch) & (energy - energy_ref > self.energy_growth_bound)] = ENERGY
         return code, energy
 
+    def _accel(self, a):
+        """The right-hand side for members with forcing amplitudes ``a``."""
+        sc, net = self.scene, self.network
+        return lambda x, v, ph: accelerations(x, v, ph, a, net.edges, net.rest_lengths,
+                                              net.fixed, sc.damping, sc.b, sc.forcing)
+
     def _advance(self, st, n_steps, a, omega, record):
         # A member that blows up makes inf/NaN on its way: the checks report it, so
         # numpy's warnings about it would only be noise.
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            self._run(st, n_steps, a, omega, record)
+            if self.scene.adaptive:
+                self._run_adaptive(st, n_steps, a, omega, record)
+            else:
+                self._run(st, n_steps, a, omega, record)
+
+    def _start(self, st):
+        """Check the states a call starts from; returns the energy their samples repeat
+        while they stay (members stopped in an earlier call hold their last good state,
+        and a state that is bad from the start has none: it repeats its reference)."""
+        code, energy = self._check(st.positions, st.velocities, st.energy_ref)
+        new_fail = (st.status == OK) & (code != OK)
+        st.status[new_fail] = code[new_fail]
+        st.fail_step[new_fail] = st.step[new_fail]
+        return np.where(np.isfinite(energy), energy, st.energy_ref)
+
+    @staticmethod
+    def _store(record, m, members, x, v, energy, ph):
+        sample = {"positions": x, "velocities": v, "energy": energy, "phase": ph}
+        for name, buf in record.items():
+            buf[members, m] = sample[name][members]
 
     def _run(self, st, n_steps, a, omega, record):
-        sc, net = self.scene, self.network
-        h = sc.dt
-
-        def rhs(c, y):
-            x, v, ph = y
-            acc = accelerations(x, v, ph, a, net.edges, net.rest_lengths,
-                                net.fixed, sc.damping, sc.b, sc.forcing)
-            return v, acc, omega
-
+        sc, tab = self.scene, self.tableau
+        accel = self._accel(a)
+        every = sc.record_every
         x, v, ph = st.positions, st.velocities, st.phase
-        prev = (x.copy(), v.copy(), ph.copy())
-        for s in range(n_steps + 1):
-            code, energy = self._check(x, v, st.energy_ref)
-            if s == 0:
-                # Members stopped in an earlier call hold their last good state: its energy
-                # is what their samples repeat (a state that is bad from the start has none).
-                last_energy = np.where(np.isfinite(energy), energy, st.energy_ref)
-            new_fail = (st.status == OK) & (code != OK)
-            st.status[new_fail] = code[new_fail]
-            st.fail_step[new_fail] = st.step[new_fail]
-            if s > 0 and new_fail.any():
+        last_energy = self._start(st)
+        everyone = np.arange(st.batch_size)
+        acc0 = None  # the FSAL accelerations of the current state, once a step has made them
+        for s in range(1, n_steps + 1):
+            alive = st.status == OK
+            if alive.any():
+                prev = (x.copy(), v.copy(), ph.copy())
+                xn, vn, phn, _, stage_acc = rk_step(accel, x, v, ph, omega, sc.dt, tab, acc0)
+                st.rhs_evals[alive] += tab.stages - (acc0 is not None)
+                acc0 = stage_acc[-1] if tab.fsal else None
+                x[alive], v[alive], ph[alive] = xn[alive], vn[alive], phn[alive]
+                st.step[alive] += 1
+                code, energy = self._check(x, v, st.energy_ref)
+                new_fail = alive & (code != OK)
+                st.status[new_fail] = code[new_fail]
+                st.fail_step[new_fail] = st.step[new_fail]
                 # Keep the last good state: the one before the substep that broke it.
                 x[new_fail], v[new_fail], ph[new_fail] = (p[new_fail] for p in prev)
                 st.step[new_fail] -= 1
-            alive = st.status == OK
-            last_energy[alive] = energy[alive]
-            if record and s > 0 and s % sc.record_every == 0:
-                m = s // sc.record_every - 1
-                sample = {"positions": x, "velocities": v, "energy": last_energy, "phase": ph}
-                for name, buf in record.items():
-                    buf[:, m] = sample[name]
-            if s == n_steps:
+                ok = alive & ~new_fail
+                last_energy[ok] = energy[ok]
+            if record and s % every == 0:
+                self._store(record, s // every - 1, everyone, x, v, last_energy, ph)
+
+    def _run_adaptive(self, st, n_steps, a, omega, record):
+        """Each member takes its own steps, never across the end of an interval dt; a
+        member that stops returns to the state at the end of its last whole interval."""
+        sc, tab = self.scene, self.tableau
+        dt, every, B = sc.dt, sc.record_every, st.batch_size
+        exponent = 1.0 / (min(tab.order, tab.err_order) + 1)
+        x, v, ph, h = st.positions, st.velocities, st.phase, st.step_size
+        last_energy = self._start(st)
+        done = np.zeros(B, np.int64)  # intervals completed in this call
+        tau = np.zeros(B)  # time into the current interval
+        kept = (x.copy(), v.copy(), ph.copy())  # the state at the end of the last interval
+        acc0 = np.zeros_like(x)
+        have_acc0 = np.zeros(B, bool)
+
+        def stop(members, code):
+            st.status[members] = code
+            st.fail_step[members] = st.step[members] + 1  # the interval that broke
+            x[members], v[members], ph[members] = (p[members] for p in kept)
+
+        while True:
+            idx = np.flatnonzero((st.status == OK) & (done < n_steps))
+            if idx.size == 0:
                 break
-            if not alive.any():
-                continue
-            prev = (x.copy(), v.copy(), ph.copy())
-            xn, vn, phn = rk_step(rhs, (x, v, ph), h, self.tableau)
-            phn = np.where(phn >= TWO_PI, phn - TWO_PI, phn)
-            x[alive], v[alive], ph[alive] = xn[alive], vn[alive], phn[alive]
-            st.step[alive] += 1
+            rem = dt - tau[idx]
+            # A remainder within rounding of the step is taken whole: no sliver step.
+            lands = h[idx] >= rem * (1.0 - 1e-12)
+            hi = np.where(lands, rem, h[idx])
+            known = have_acc0[idx]
+            a0 = acc0[idx] if known.all() else None
+            xi, vi = x[idx], v[idx]
+            xn, vn, phn, (ex, ev), stage_acc = rk_step(self._accel(a[idx]), xi, vi, ph[idx], omega[idx], hi, tab, a0)
+            st.rhs_evals[idx] += tab.stages - (a0 is not None)
+            err = error_norm(ex, ev, xi, vi, xn, vn, sc.rtol, sc.atol)
+            acc = err <= 1.0
+            factor = step_factor(err, exponent)
+            # After a rejection never grow; after a comfortable landing keep the step the
+            # control had before the interval's end clipped it.
+            h_new = hi * np.where(acc, factor, np.minimum(factor, 1.0))
+            h[idx] = np.where(acc & lands & (factor >= 1.0), np.maximum(h[idx], h_new), h_new)
+            # The current state's accelerations are known for the next try either way:
+            # stage 1's after a rejection, the last stage's (FSAL) after an acceptance.
+            acc0[idx] = np.where(acc[:, None, None], stage_acc[-1], stage_acc[0]) if tab.fsal else acc0[idx]
+            have_acc0[idx] = tab.fsal
+            too_small = idx[~acc & (h[idx] < MIN_STEP_FRACTION * dt)]
+            stop(too_small, STEP_SIZE)
+
+            go = idx[acc]
+            x[go], v[go], ph[go] = xn[acc], vn[acc], phn[acc]
+            code, energy = self._check(x[go], v[go], st.energy_ref[go])
+            stop(go[code != OK], code[code != OK])
+            ok = go[code == OK]
+            last_energy[ok] = energy[code == OK]
+            landed = ok[lands[acc][code == OK]]
+            tau[ok] += hi[acc][code == OK]
+            tau[landed] = 0.0
+            done[landed] += 1
+            st.step[landed] += 1
+            for p, q in zip(kept, (x, v, ph)):
+                p[landed] = q[landed]
+            if record:
+                rec = landed[done[landed] % every == 0]
+                for m in np.unique(done[rec] // every - 1):
+                    self._store(record, m, rec[done[rec] // every - 1 == m], x, v, last_energy, ph)
+        if record:
+            # A stopped member repeats its frozen state (and its energy) from then on.
+            for b in np.flatnonzero(done < n_steps):
+                e = total_energy(x[b:b + 1], v[b:b + 1], self.network.edges, self.network.rest_lengths)[0]
+                e = e if np.isfinite(e) else st.energy_ref[b]
+                for m in range(done[b] // every, n_steps // every):
+                    self._store(record, m, [b], x, v, np.full(B, e), ph)
