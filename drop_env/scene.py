@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 from .network.spec import NetworkSpec
@@ -76,6 +77,9 @@ class Scene:
             tol = getattr(self, name)
             if isinstance(tol, bool) or not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
                 raise ValueError(f"{name}={tol!r} must lie in (0, 1), e.g. rtol=1e-6, atol=1e-9")
+        if self.adaptive and self.rtol < 1e-13:
+            warnings.warn(f"rtol={self.rtol!r} is below what float64 arithmetic resolves (~1e-13): the "
+                          "error estimate is rounding noise, steps shrink until the run stops", stacklevel=3)
         if tab.position_forces_only and self.damping != "none":
             raise ValueError(f"integrator {self.integrator!r} needs forces that do not depend on velocity; "
                              f"use damping='none' (got {self.damping!r}) or another integrator")

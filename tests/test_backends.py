@@ -10,7 +10,8 @@ from drop_env.physics.forces import DAMPING_LAWS
 from drop_env.physics.tableaus import TABLEAUS
 
 ALL_RECORDS = ("positions", "velocities", "energy", "phase")
-STATE_FIELDS = ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref")
+STATE_FIELDS = ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref", "rhs_evals",
+                "step_size")
 
 
 def _batch_params(batch, seed):
@@ -46,8 +47,10 @@ def test_numba_agrees_with_numpy_reference(damping, forcing):
 
 @pytest.mark.parametrize("integrator", sorted(set(TABLEAUS) - {"rk4"}))
 def test_numba_agrees_with_numpy_reference_for_every_tableau(integrator):
-    # The tableau is data: both kernels read the same one and agree for each.
-    sc = Scene(damping="relative", integrator=integrator, record=("positions", "energy"), record_every=20)
+    # The tableau is data: both kernels read the same one and agree for each (velocity
+    # Verlet only where it is valid, without damping).
+    damping = "none" if TABLEAUS[integrator].position_forces_only else "relative"
+    sc = Scene(damping=damping, integrator=integrator, record=("positions", "energy"), record_every=20)
     a, f = _batch_params(2, 22)
     runs = [build_kernel(sc, backend=be).advance(build_kernel(sc, backend=be).initial_state(2, perturbation=0.05, rng=23), 200, a, f)
             for be in ("numpy", "numba")]

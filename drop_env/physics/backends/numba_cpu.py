@@ -24,7 +24,8 @@ from numba import literally, njit
 
 from ...scene import RECORDABLE
 from ..kernel import Kernel
-from ..stability import COMPRESSED, ENERGY, NONFINITE, OK
+from ..stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ..step_control import step_factor
 
 CHUNK = 32
 TWO_PI = 2.0 * math.pi
@@ -179,31 +180,83 @@ def _derivative(law, check, q, acc, ph, amp, ei, ej, rest, irest, fixed_idx, b, 
 
 
 @njit(inline="always", **_jit)
-def _combine(out, base, flat_states, flat_acc, w, n_terms, h):
-    """out = base + h Σ_{r < n_terms} w[r] (v_r, a_r), v_r the velocities of stage state r
-    (state 0 is base itself) and a_r its accelerations; the copy fused with the first
-    term. The derivative of a position is the stage's own velocity, so it is read
-    where it is instead of being copied into a derivative array."""
+def _combine(out, base, flat_states, flat_acc, partitioned, wv, wx, n_terms, own, h):
+    """out = base + h Σ_{r < n_terms} (wx[r] v_r, wv[r] a_r), v_r the velocities of stage
+    state r (state 0 is base itself) and a_r its accelerations; the copy fused with the
+    first term. The derivative of a position is the stage's own velocity, so it is read
+    where it is instead of being copied into a derivative array. A partitioned method
+    may weight ``own`` velocities, those of out itself (index n_terms), for its
+    positions: they are made first."""
     half = out.shape[0] // 2
-    fresh = True
-    for r in range(n_terms):
-        c = h * w[r]
-        if c == 0.0:
-            continue
-        v = base if r == 0 else flat_states[r]
-        a = flat_acc[r]
+    if not partitioned:
+        fresh = True
+        for r in range(n_terms):
+            c = h * wv[r]
+            if c == 0.0:
+                continue
+            v = base if r == 0 else flat_states[r]
+            a = flat_acc[r]
+            if fresh:
+                for z in range(half):
+                    out[z] = base[z] + c * v[half + z]
+                    out[half + z] = base[half + z] + c * a[z]
+                fresh = False
+            else:
+                for z in range(half):
+                    out[z] += c * v[half + z]
+                    out[half + z] += c * a[z]
         if fresh:
+            for z in range(out.shape[0]):
+                out[z] = base[z]
+        return
+    for z in range(half):
+        out[half + z] = base[half + z]
+    for r in range(n_terms):
+        c = h * wv[r]
+        if c != 0.0:
+            a = flat_acc[r]
             for z in range(half):
-                out[z] = base[z] + c * v[half + z]
-                out[half + z] = base[half + z] + c * a[z]
-            fresh = False
-        else:
+                out[half + z] += c * a[z]
+    for z in range(half):
+        out[z] = base[z]
+    for r in range(n_terms + own):
+        c = h * wx[r]
+        if c != 0.0:
+            v = out if r == n_terms else (base if r == 0 else flat_states[r])
             for z in range(half):
                 out[z] += c * v[half + z]
-                out[half + z] += c * a[z]
-    if fresh:
-        for z in range(out.shape[0]):
-            out[z] = base[z]
+
+
+@njit(inline="always", **_jit)
+def _combine_lanes(out, base, states, accs, wv, wx, n_terms, own, h):
+    """_combine with a step h[l] of its own for every member l, on (4, N, L) arrays."""
+    _, N, L = out.shape
+    for c in range(2):
+        for n in range(N):
+            for l in range(L):
+                out[2 + c, n, l] = base[2 + c, n, l]
+                out[c, n, l] = base[c, n, l]
+    for r in range(n_terms):
+        if wv[r] != 0.0:
+            for c in range(2):
+                for n in range(N):
+                    for l in range(L):
+                        out[2 + c, n, l] += h[l] * wv[r] * accs[r, c, n, l]
+    for r in range(n_terms + own):
+        if wx[r] != 0.0:
+            v = out if r == n_terms else (base if r == 0 else states[r])
+            for c in range(2):
+                for n in range(N):
+                    for l in range(L):
+                        out[c, n, l] += h[l] * wx[r] * v[2 + c, n, l]
+
+
+@njit(inline="always", **_jit)
+def _stage_phase(ph, c, h, omega):
+    """The forcing phase at stage time c·h, wrapped like the state's phase (so an FSAL
+    stage sees exactly the new state's phase)."""
+    p = ph + c * h * omega
+    return p - TWO_PI if p >= TWO_PI else p
 
 
 @njit(**_jit)
@@ -217,10 +270,49 @@ def _failure(energy, min_lam, energy_ref, min_stretch, max_growth):
     return OK
 
 
+# The controller of the numpy reference, compiled: it is written to run on numbers too.
+_step_factor = njit(inline="always", **_jit)(step_factor)
+
+
+@njit(inline="always", **_jit)
+def _kinetic(cur, flat_cur, kin):
+    """Kinetic energy of every member of state cur (4, N, L) into kin (L,)."""
+    _, N, L = cur.shape
+    for l in range(L):
+        kin[l] = 0.0
+    if L == 1:
+        flat_v = flat_cur[flat_cur.shape[0] // 2:]
+        for z in range(flat_v.shape[0]):
+            kin[0] += 0.5 * flat_v[z] * flat_v[z]
+    else:
+        for c in range(2, 4):
+            for n in range(N):
+                for l in range(L):
+                    kin[l] += 0.5 * cur[c, n, l] * cur[c, n, l]
+
+
+@njit(inline="always", **_jit)
+def _store(rec, RQ, RE, RP, m, col, cur, l, energy, phase):
+    """Sample m of member column col: lane l of cur, its energy and phase."""
+    if rec[0]:
+        RQ[m, 0:2, :, col] = cur[0:2, :, l]
+    if rec[1]:
+        RQ[m, 2:4, :, col] = cur[2:4, :, l]
+    if rec[2]:
+        RE[m, col] = energy
+    if rec[3]:
+        RP[m, col] = phase
+
+
 @njit(**_jit)
-def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b0, L, n_steps, h,
-               ei, ej, rest, irest, fixed_idx, b, forcing, ta, tb, tc,
-               min_stretch, max_growth, every, rec, RQ, RE, RP):
+def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
+    """n substeps of the fixed step h for members b0..b0+L-1."""
+    Q, phase, step, status, fail_step, energy_ref, rhs_evals, _ = state
+    amp, omega = drive
+    ei, ej, rest, irest, fixed_idx = net
+    ta, tx, tb, tbx, tc, _, partitioned, fsal, _ = tableau
+    n_steps, h, b, forcing, min_stretch, max_growth, every, _, _, _, _ = params
+    rec, RQ, RE, RP = records
     N = Q.shape[1]
     S = tb.shape[0]
     size = 4 * N * L
@@ -249,22 +341,18 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
 
     for s in range(n_steps + 1):
         # Stage 1 of every explicit method sits at the current state: its force pass
-        # also checks that state, so the check costs almost nothing.
-        for l in range(L):
-            min_lam[l] = np.inf
-            pot[l] = 0.0
-            kin[l] = 0.0
-        _derivative(law, True, cur, acc[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
-                    min_lam, pot, scratch, springs)
-        flat_v = flat_cur[size // 2:]
-        if L == 1:
-            for z in range(size // 2):
-                kin[0] += 0.5 * flat_v[z] * flat_v[z]
+        # also checks that state, so the check costs almost nothing. An FSAL method made
+        # both in the last stage of its previous step.
+        reuse = fsal and s > 0
+        if reuse:
+            flat_acc[0, :] = flat_acc[S - 1, :]
         else:
-            for c in range(2, 4):
-                for n in range(N):
-                    for l in range(L):
-                        kin[l] += 0.5 * cur[c, n, l] * cur[c, n, l]
+            for l in range(L):
+                min_lam[l] = np.inf
+                pot[l] = 0.0
+            _derivative(law, True, cur, acc[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
+                        min_lam, pot, scratch, springs)
+        _kinetic(cur, flat_cur, kin)
         for l in range(L):
             if s == 0:
                 # Members stopped in an earlier call hold their last good state: its energy
@@ -287,35 +375,36 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
                 ph[l] = prev_ph[l]
                 step[b0 + l] -= 1
         if s > 0 and s % every == 0:
-            m = s // every - 1
-            if rec[0]:
-                RQ[m, 0:2, :, b0:b0 + L] = cur[0:2]
-            if rec[1]:
-                RQ[m, 2:4, :, b0:b0 + L] = cur[2:4]
-            if rec[2]:
-                RE[m, b0:b0 + L] = last_e
-            if rec[3]:
-                RP[m, b0:b0 + L] = ph
+            for l in range(L):
+                _store(rec, RQ, RE, RP, s // every - 1, b0 + l, cur, l, last_e[l], ph[l])
         if s == n_steps:
             break
         if n_alive == 0:
             continue
 
         for st in range(1, S):
-            _combine(flat_stages[st], flat_cur, flat_stages, flat_acc, ta[st], st, h)
+            _combine(flat_stages[st], flat_cur, flat_stages, flat_acc, partitioned, ta[st], tx[st], st, 1, h)
             for l in range(L):
-                sph[l] = ph[l] + tc[st] * h * lane_omega[l]
-            _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
-                        forcing, min_lam, pot, scratch, springs)
+                sph[l] = _stage_phase(ph[l], tc[st], h, lane_omega[l])
+            if fsal and st == S - 1:
+                # The last stage sits at the new state: it checks it for the next step.
+                for l in range(L):
+                    min_lam[l] = np.inf
+                    pot[l] = 0.0
+                _derivative(law, True, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+                            forcing, min_lam, pot, scratch, springs)
+            else:
+                _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+                            forcing, min_lam, pot, scratch, springs)
 
         # The new state goes into the buffer of the previous one, then the two swap.
-        _combine(flat_prev, flat_cur, flat_stages, flat_acc, tb, S, h)
+        _combine(flat_prev, flat_cur, flat_stages, flat_acc, partitioned, tb, tbx, S, 0, h)
         for l in range(L):
             prev_ph[l] = ph[l]
             if alive[l]:
-                p = ph[l] + h * lane_omega[l]
-                ph[l] = p - TWO_PI if p >= TWO_PI else p
+                ph[l] = _stage_phase(ph[l], 1.0, h, lane_omega[l])
                 step[b0 + l] += 1
+                rhs_evals[b0 + l] += S - reuse
             else:
                 prev[:, :, l] = cur[:, :, l]
         cur, prev = prev, cur
@@ -326,28 +415,186 @@ def _run_chunk(law, Q, phase, step, status, fail_step, energy_ref, amp, omega, b
 
 
 @njit(**_jit)
+def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L):
+    """n intervals dt for members b0..b0+L-1, each member with steps of its own.
+
+    The algorithm of the numpy reference (``NumpyKernel._run_adaptive``): every pass is
+    one trial step of every member still inside its n intervals (a finished or stopped
+    member rides along with h = 0). The tableau is FSAL, so the last stage's force pass
+    also checks the trial state.
+    """
+    Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size = state
+    amp, omega = drive
+    ei, ej, rest, irest, fixed_idx = net
+    ta, tx, tb, tbx, tc, te, _, _, exponent = tableau
+    n_steps, dt, b, forcing, min_stretch, max_growth, every, _, _, rtol, atol = params
+    rec, RQ, RE, RP = records
+    N = Q.shape[1]
+    S = tb.shape[0]
+    cur = np.ascontiguousarray(Q[:, :, b0:b0 + L])
+    flat_cur = cur.reshape(4 * N * L)
+    kept = cur.copy()  # the state at the end of the last whole interval
+    trial = np.empty_like(cur)
+    stages = np.empty((S, 4, N, L))
+    acc = np.empty((S, 2, N, L))
+    kin = np.empty(L)
+    scratch = np.empty(L)
+    springs = np.empty((4, ei.shape[0]))
+    min_lam = np.empty(L)
+    pot = np.empty(L)
+    sph = np.empty(L)
+    errsum = np.empty(L)
+    ph = phase[b0:b0 + L].copy()
+    kept_ph = ph.copy()
+    h = step_size[b0:b0 + L].copy()
+    hi = np.zeros(L)
+    tau = np.zeros(L)
+    done = np.zeros(L, np.int64)
+    lands = np.zeros(L, np.bool_)
+    last_e = np.zeros(L)
+    lane_amp = amp[b0:b0 + L].copy()
+    lane_omega = omega[b0:b0 + L].copy()
+    alive = status[b0:b0 + L] == OK
+    h_min = MIN_STEP_FRACTION * dt
+
+    for l in range(L):
+        min_lam[l] = np.inf
+        pot[l] = 0.0
+    _derivative(law, True, cur, acc[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
+                min_lam, pot, scratch, springs)
+    _kinetic(cur, flat_cur, kin)
+    for l in range(L):
+        e0 = kin[l] + pot[l]
+        last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
+        if alive[l]:
+            code = _failure(e0, min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+            if code != OK:
+                alive[l] = False
+                status[b0 + l] = code
+                fail_step[b0 + l] = step[b0 + l]
+            else:
+                rhs_evals[b0 + l] += 1
+    kept_e = last_e.copy()
+
+    while True:
+        n_active = 0
+        for l in range(L):
+            hi[l] = 0.0
+            if alive[l] and done[l] < n_steps:
+                rem = dt - tau[l]
+                # A remainder within rounding of the step is taken whole: no sliver step.
+                lands[l] = h[l] >= rem * (1.0 - 1e-12)
+                hi[l] = rem if lands[l] else h[l]
+                n_active += 1
+        if n_active == 0:
+            break
+        for st in range(1, S):
+            _combine_lanes(stages[st], cur, stages, acc, ta[st], tx[st], st, 1, hi)
+            for l in range(L):
+                sph[l] = _stage_phase(ph[l], tc[st], hi[l], lane_omega[l])
+            if st == S - 1:
+                for l in range(L):
+                    min_lam[l] = np.inf
+                    pot[l] = 0.0
+                _derivative(law, True, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+                            forcing, min_lam, pot, scratch, springs)
+            else:
+                _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
+                            forcing, min_lam, pot, scratch, springs)
+        _combine_lanes(trial, cur, stages, acc, tb, tbx, S, 0, hi)
+        # The error estimate h Σ b_err k of every coordinate, summed in the reference's order.
+        for l in range(L):
+            errsum[l] = 0.0
+        for c in range(4):
+            for n in range(N):
+                for l in range(L):
+                    e = 0.0
+                    for r in range(S):
+                        if te[r] != 0.0:
+                            if c >= 2:
+                                k = acc[r, c - 2, n, l]
+                            elif r == 0:
+                                k = cur[2 + c, n, l]
+                            else:
+                                k = stages[r, 2 + c, n, l]
+                            e += (hi[l] * te[r]) * k
+                    scale = atol + rtol * max(abs(cur[c, n, l]), abs(trial[c, n, l]))
+                    errsum[l] += (e / scale) * (e / scale)
+        for l in range(L):
+            if hi[l] == 0.0:
+                continue
+            rhs_evals[b0 + l] += S - 1
+            err = math.sqrt(errsum[l] / (4 * N))
+            if not math.isfinite(err):
+                err = np.inf
+            ok = err <= 1.0
+            factor = _step_factor(err, exponent)
+            h_new = hi[l] * (factor if ok else min(factor, 1.0))
+            # After a comfortable landing keep the step the interval's end clipped.
+            h[l] = max(h[l], h_new) if (ok and lands[l] and factor >= 1.0) else h_new
+            code = OK
+            k_e = 0.0
+            if not ok:
+                if h[l] >= h_min:
+                    continue
+                code = STEP_SIZE
+            else:
+                for c in range(2, 4):
+                    for n in range(N):
+                        k_e += 0.5 * trial[c, n, l] * trial[c, n, l]
+                code = _failure(k_e + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+            if code != OK:
+                # Stop at the end of the last whole interval.
+                alive[l] = False
+                status[b0 + l] = code
+                fail_step[b0 + l] = step[b0 + l] + 1
+                cur[:, :, l] = kept[:, :, l]
+                ph[l] = kept_ph[l]
+                last_e[l] = kept_e[l]
+                continue
+            cur[:, :, l] = trial[:, :, l]
+            acc[0, :, :, l] = acc[S - 1, :, :, l]
+            ph[l] = _stage_phase(ph[l], 1.0, hi[l], lane_omega[l])
+            last_e[l] = k_e + pot[l]
+            tau[l] += hi[l]
+            if lands[l]:
+                tau[l] = 0.0
+                done[l] += 1
+                step[b0 + l] += 1
+                kept[:, :, l] = cur[:, :, l]
+                kept_ph[l] = ph[l]
+                kept_e[l] = last_e[l]
+                if done[l] % every == 0:
+                    _store(rec, RQ, RE, RP, done[l] // every - 1, b0 + l, cur, l, last_e[l], ph[l])
+    # A stopped member repeats its frozen state (and its energy) from then on.
+    for l in range(L):
+        for m in range(done[l] // every, n_steps // every):
+            _store(rec, RQ, RE, RP, m, b0 + l, cur, l, last_e[l], ph[l])
+    Q[:, :, b0:b0 + L] = cur
+    phase[b0:b0 + L] = ph
+    step_size[b0:b0 + L] = h
+
+
+@njit(**_jit)
 def _run_chunks(law, state, drive, net, tableau, params, records, first, last):
     """Chunks first..last-1 of the batch, one after the other (one thread's share).
 
-    state = (Q, phase, step, status, fail_step, energy_ref), drive = (amp, omega),
-    net = (ei, ej, rest, irest, fixed_idx), tableau = (a, b, c), params = (n_steps, h,
-    b′, forcing, min_stretch, max_growth, record_every, chunk), records = (rec, RQ, RE, RP).
+    state = (Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size),
+    drive = (amp, omega), net = (ei, ej, rest, irest, fixed_idx), tableau = (a, a_x, b,
+    b_x, c, b_err, partitioned, fsal, error exponent), params = (n_steps, h, b′, forcing,
+    min_stretch, max_growth, record_every, chunk, adaptive, rtol, atol), records = (rec,
+    RQ, RE, RP).
     """
     # One compiled (and cached) kernel per damping law: the law becomes a constant.
     literally(law)
-    Q, phase, step, status, fail_step, energy_ref = state
-    amp, omega = drive
-    ei, ej, rest, irest, fixed_idx = net
-    ta, tb, tc = tableau
-    n_steps, h, b, forcing, min_stretch, max_growth, every, chunk = params
-    rec, RQ, RE, RP = records
-    B = Q.shape[2]
+    chunk, adaptive = params[7], params[8]
+    B = state[0].shape[2]
     for c in range(first, last):
         b0 = c * chunk
-        _run_chunk(law, Q, phase, step, status, fail_step, energy_ref,
-                   amp, omega, b0, min(chunk, B - b0), n_steps, h, ei, ej, rest, irest,
-                   fixed_idx, b, forcing, ta, tb, tc, min_stretch, max_growth, every, rec,
-                   RQ, RE, RP)
+        if adaptive:
+            _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, min(chunk, B - b0))
+        else:
+            _run_chunk(law, state, drive, net, tableau, params, records, b0, min(chunk, B - b0))
 
 
 # One entry point per damping law, each passing its law as a constant: the literal is then
@@ -440,7 +687,11 @@ class NumbaKernel(Kernel):
         self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
         self._run = RUNNERS[scene.damping]
         tab = self.tableau
-        self._tab = tuple(np.array(t, dtype=float) for t in (tab.a, tab.b, tab.c))
+        if scene.adaptive and not tab.fsal:
+            raise ValueError(f"integrator {tab.name!r}: the numba kernel steps adaptively with FSAL pairs only")
+        exponent = 1.0 / (min(tab.order, tab.err_order) + 1) if tab.adaptive else 0.0
+        weights = (tab.a, tab.a_pos, tab.b, tab.b_pos, tab.c, tab.b_err if tab.adaptive else np.zeros(tab.stages))
+        self._tab = tuple(np.array(t, dtype=float) for t in weights) + (tab.a_x is not None, tab.fsal, exponent)
 
     def _advance(self, st, n_steps, a, omega, record):
         import numba
@@ -456,11 +707,12 @@ class NumbaKernel(Kernel):
         threads = self.threads or numba.get_num_threads()
         chunk = _chunk_size(B, threads, self.chunk)
         n_chunks = -(-B // chunk)
-        args = ((Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref),
+        args = ((Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref, st.rhs_evals, st.step_size),
                 (np.ascontiguousarray(a), np.ascontiguousarray(omega)),
                 (self._ei, self._ej, self._rest, self._irest, self._fixed), self._tab,
                 (int(n_steps), float(sc.dt), float(sc.b), bool(sc.forcing), float(sc.stability.min_stretch),
-                 float(self.energy_growth_bound), int(sc.record_every), int(chunk)),
+                 float(self.energy_growth_bound), int(sc.record_every), int(chunk), bool(sc.adaptive),
+                 float(sc.rtol), float(sc.atol)),
                 (rec, RQ, RE, RP))
         workers = min(threads, n_chunks)
         if workers == 1:

@@ -135,7 +135,9 @@ class NumpyKernel(Kernel):
 
             go = idx[acc]
             x[go], v[go], ph[go] = xn[acc], vn[acc], phn[acc]
-            code, energy = self._check(x[go], v[go], st.energy_ref[go])
+            # Checked on the whole batch: numpy's sums then never depend on which members
+            # happen to step together, and a cut run repeats its energies bit for bit.
+            code, energy = (c[go] for c in self._check(x, v, st.energy_ref))
             stop(go[code != OK], code[code != OK])
             ok = go[code == OK]
             last_energy[ok] = energy[code == OK]
