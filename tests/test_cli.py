@@ -14,7 +14,7 @@ from drop_env.cli.simulate import scene_from_json
 from drop_env.render import network_rgb
 
 OPTIONS = ["--a", "--f", "--t", "--out", "--damping", "--b", "--rule", "--layers", "--integrator",
-           "--dt", "--start", "--perturbation", "--seed", "--record-every", "--backend", "--no-forcing"]
+           "--dt", "--adaptive", "--rtol", "--atol", "--start", "--perturbation", "--seed", "--record-every", "--backend", "--no-forcing"]
 
 
 def test_help_lists_every_option(capsys):

@@ -119,9 +119,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     model.add_argument("--layers", type=_layers, default="1,8,16,24",
                        help="masses per layer from the centre out, comma separated; the first is the fixed centre (1)")
     model.add_argument("--integrator", choices=tuple(TABLEAUS), default="rk4",
-                       help="explicit Runge-Kutta tableau (the paper: rk4)")
+                       help="explicit Runge-Kutta tableau (the paper: rk4; verlet needs --damping none)")
     model.add_argument("--dt", type=_number(0.0, strict=True, hint="; e.g. --dt 0.001"), default=1e-3,
-                       help="substep h in nondimensional time t′ (the paper: 0.001)")
+                       help="substep h in nondimensional time t′ (the paper: 0.001); with --adaptive the "
+                            "interval the integrator lands on (records count in these intervals)")
+    model.add_argument("--adaptive", action="store_true",
+                       help="step-size control by the embedded error estimate (--integrator dopri5 or bs32)")
+    model.add_argument("--rtol", type=_number(0.0, strict=True, hint="; e.g. --rtol 1e-6"), default=Scene.rtol,
+                       help="relative tolerance of --adaptive")
+    model.add_argument("--atol", type=_number(0.0, strict=True, hint="; e.g. --atol 1e-9"), default=Scene.atol,
+                       help="absolute tolerance of --adaptive")
     model.add_argument("--start", choices=STARTS, default="lattice",
                        help="lattice: layer k on the circle of radius k (pre-stressed); relaxed: the static equilibrium")
     model.add_argument("--no-forcing", action="store_true", help="switch the radial forcing off (a′ is ignored)")
@@ -137,8 +144,8 @@ def scene_from_args(args) -> Scene:
     return Scene(
         network=NetworkSpec(rule=args.rule, layers=args.layers),
         damping=args.damping, b=args.b, forcing=not args.no_forcing,
-        integrator=args.integrator, dt=args.dt, start=args.start,
-        record=record, record_every=args.record_every,
+        integrator=args.integrator, dt=args.dt, adaptive=args.adaptive, rtol=args.rtol, atol=args.atol,
+        start=args.start, record=record, record_every=args.record_every,
         stability=Stability(min_stretch=args.min_stretch, max_energy_growth=args.max_energy_growth),
     )
 
@@ -205,6 +212,7 @@ def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float 
         final_positions=state.positions[0], final_velocities=state.velocities[0],
         final_phase=state.phase[0], final_step=state.step[0],
         status=state.status[0], fail_step=state.fail_step[0], reason=state.reasons()[0],
+        rhs_evals=state.rhs_evals[0],  # the run's cost in force evaluations
         edges=kernel.network.edges, rest_lengths=kernel.network.rest_lengths,
         layers=np.asarray(kernel.network.layers),
     )
@@ -249,5 +257,6 @@ def run(args) -> int:
               "A smaller --dt or a smaller --a may keep it finite.", file=sys.stderr)
         return 1
     if not args.quiet:
-        print(f"wrote {out_dir / 'run.npz'}, {out_dir / 'scene.json'}, {out_dir / 'radii.png'}", file=sys.stderr)
+        print(f"wrote {out_dir / 'run.npz'}, {out_dir / 'scene.json'}, {out_dir / 'radii.png'} "
+              f"({int(res['rhs_evals']):,} force evaluations)", file=sys.stderr)
     return 0

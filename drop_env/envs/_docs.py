@@ -54,7 +54,8 @@ ARGUMENTS = """
     Physics and control (all keyword, :class:`drop_env.envs.config.EnvConfig`):
     ``rule="triangulated"``, ``layers=(1, 8, 16, 24)``, ``edges=None`` (with
     ``rule="custom"``), ``damping="axial"``, ``b=1.0``, ``integrator="rk4"``, ``dt=1e-3``,
-    ``start="relaxed"``, ``perturbation=0.01``, ``control_interval=0.5``,
+    ``adaptive=False``, ``rtol=1e-6``, ``atol=1e-9`` (with ``adaptive`` a substep is one
+    interval dt), ``start="relaxed"``, ``perturbation=0.01``, ``control_interval=0.5``,
     ``sample_every`` (substeps between the samples the reward uses: 50 for the polygon
     task, 10 for the locking task, whose strobes are interpolated between samples),
     ``a_range=(0.0, 8.0)``, ``f_range=(1.0, 2.0)`` (the paper's regime map),

@@ -58,7 +58,8 @@ class EnvConfig:
 
     Args:
         rule, layers, edges: the network (:class:`drop_env.NetworkSpec`).
-        damping, b, integrator, dt: the model and its integrator (:class:`drop_env.Scene`).
+        damping, b, integrator, dt, adaptive, rtol, atol: the model and its integrator
+            (:class:`drop_env.Scene`; with ``adaptive`` a substep is one interval dt).
         start: ``"relaxed"`` (static equilibrium, default) or ``"lattice"``.
         perturbation: standard deviation of the Gaussian displacement of every free mass
             coordinate drawn at reset from the env's RNG (breaks the 8-fold symmetry).
@@ -85,6 +86,9 @@ class EnvConfig:
     b: float = 1.0
     integrator: str = "rk4"
     dt: float = 1.0e-3
+    adaptive: bool = False
+    rtol: float = 1.0e-6
+    atol: float = 1.0e-9
     start: str = "relaxed"
     perturbation: float = 0.01
     control_interval: float = 0.5
@@ -138,7 +142,8 @@ class EnvConfig:
     def scene(self) -> Scene:
         """The scene of one control interval: positions and phase, every ``sample_every``."""
         return Scene(network=self.network_spec, damping=self.damping, b=self.b, forcing=True,
-                     integrator=self.integrator, dt=self.dt, start=self.start,
+                     integrator=self.integrator, dt=self.dt, adaptive=self.adaptive, rtol=self.rtol,
+                     atol=self.atol, start=self.start,
                      record=("positions", "phase"), record_every=self.sample_every,
                      stability=self.stability)
 
