@@ -1,7 +1,9 @@
 """Kernel backends, looked up by name."""
 from __future__ import annotations
 
-BACKENDS = ("numpy", "numba")
+import importlib.util
+
+BACKENDS = ("numpy", "numba", "torch")
 
 
 def kernel_class(name: str):
@@ -11,4 +13,11 @@ def kernel_class(name: str):
     if name == "numba":
         from .numba_cpu import NumbaKernel
         return NumbaKernel
+    if name == "torch":
+        # torch is an optional dependency (the gpu and rl extras): imported only here.
+        if importlib.util.find_spec("torch") is None:
+            raise ImportError("backend='torch' needs PyTorch, which is not installed: "
+                              "pip install torch (or pip install 'drop_env[gpu]')")
+        from .torch_kernel import TorchKernel
+        return TorchKernel
     raise ValueError(f"unknown backend {name!r}; use one of {BACKENDS}")
