@@ -137,8 +137,11 @@ class TorchKernel(Kernel):
         net, dev, dt = self.network, self.device, self.dtype
         self._ei = torch.as_tensor(np.array(net.edges[:, 0]), device=dev)
         self._ej = torch.as_tensor(np.array(net.edges[:, 1]), device=dev)
-        self._rest = torch.as_tensor(np.array(net.rest_lengths), dtype=dt, device=dev)[:, None]
-        self._free = torch.as_tensor(~net.fixed, device=dev)[:, None, None]
+        self._ends = torch.cat([self._ej, self._ei])
+        rest = np.array(net.rest_lengths)[:, None]
+        self._rest, self._inv_rest, self._rest2 = (torch.as_tensor(r, dtype=dt, device=dev)
+                                                   for r in (rest, 1.0 / rest, rest * rest))
+        self._fixed = torch.as_tensor(np.flatnonzero(net.fixed), device=dev)
         n, e = net.n_masses, net.n_springs
         if self.scatter == "matmul":
             inc = np.zeros((n, e))
@@ -177,9 +180,11 @@ class TorchKernel(Kernel):
     # ---------------------------------------------------------------- physics
 
     def _springs(self, x):
-        """d = x_j − x_i (E, 2, B) and its length (E, B)."""
-        d = x.index_select(0, self._ej) - x.index_select(0, self._ei)
-        return d, torch.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+        """d = x_j − x_i (E, 2, B) and its squared length (E, B), one gather for both ends."""
+        ends = x.index_select(0, self._ends)
+        e = self.network.n_springs
+        d = ends[:e] - ends[e:]
+        return d, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
 
     def _scatter(self, f):
         """Σ over springs of ±f onto their endpoints: (E, 2, B) -> (N, 2, B)."""
@@ -194,34 +199,38 @@ class TorchKernel(Kernel):
         return (g * self._seg_sign).sum(1)
 
     def _accel(self, x, v, ph, a):
-        """Accelerations (N, 2, B): forces.accelerations, batch last."""
+        """Accelerations (N, 2, B): forces.accelerations, batch last. Every force along a
+        spring is written as a coefficient times d, as the numba kernel does: the
+        neo-Hookean (λ − 1/λ²) u is (1/δ − δ²/Δ³) d, and d/Δ = u. One 1/√(d·d) per
+        spring, and a handful of full-size temporaries instead of a dozen."""
         sc = self.scene
-        d, dist = self._springs(x)
-        u = d / dist[:, None]
-        lam = dist / self._rest
-        f = (lam - 1.0 / lam**2)[:, None] * u
+        d, dd = self._springs(x)
+        inv = torch.rsqrt(dd)
+        coef = self._inv_rest - self._rest2 * (inv * inv * inv)
+        dv = None
         if sc.damping != "none":
-            dv = v.index_select(0, self._ej) - v.index_select(0, self._ei)
-            if sc.damping == "axial":
-                rate = u[:, 0] * dv[:, 0] + u[:, 1] * dv[:, 1]
-                f = f + (sc.b * rate**3)[:, None] * u
-            else:
-                speed2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
-                if sc.damping == "relative":
-                    f = f + (sc.b * speed2)[:, None] * dv
-                else:  # paper-eq7
-                    f = f + (sc.b * speed2**1.5)[:, None] * u
+            ends = v.index_select(0, self._ends)
+            dv = ends[:self.network.n_springs] - ends[self.network.n_springs:]
+        if sc.damping == "axial":
+            rate = (d[:, 0] * dv[:, 0] + d[:, 1] * dv[:, 1]) * inv  # dΔ/dt = u·dv
+            coef = coef + sc.b * rate**3 * inv
+        elif sc.damping == "paper-eq7":
+            speed2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
+            coef = coef + sc.b * speed2**1.5 * inv
+        f = coef[:, None] * d
+        if sc.damping == "relative":
+            speed2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
+            f = torch.addcmul(f, (sc.b * speed2)[:, None], dv)
         acc = self._scatter(f)
         if sc.forcing:
-            r = torch.sqrt(torch.clamp(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1], min=self._tiny))
-            acc = acc + (a * torch.sin(ph)).to(x.dtype) * (x / r[:, None])
-        return torch.where(self._free, acc, 0.0)
+            # a′ sin φ x/|x|, the radius floored as in forces.forcing_directions.
+            rinv = torch.rsqrt(torch.clamp(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1], min=self._tiny))
+            acc = torch.addcmul(acc, x, ((a * torch.sin(ph)).to(x.dtype) * rinv)[:, None])
+        return acc.index_fill_(0, self._fixed, 0.0)
 
-    def _energy(self, x, v, dist=None):
+    def _energy(self, x, v):
         """Total energy (B,) in float64, and the springs' stretches (E, B)."""
-        if dist is None:
-            dist = self._springs(x)[1]
-        lam = dist / self._rest
+        lam = torch.sqrt(self._springs(x)[1]) / self._rest
         pot = (self._rest * (0.5 * lam * lam + 1.0 / lam - 1.5)).sum(0)
         kin = 0.5 * (v * v).sum((0, 1))
         return (kin + pot).double(), lam
@@ -238,13 +247,18 @@ class TorchKernel(Kernel):
         return code, energy
 
     def _weighted(self, base, h, weights, terms):
-        """base + h Σ weights[j] terms[j] (tableaus._weighted), zero weights skipped;
-        h a number or a (1, 1, B) tensor of per-member steps."""
+        """base + h Σ weights[j] terms[j] (tableaus._weighted), zero weights skipped, one
+        fused multiply-add per term; h a float or a (1, 1, B) tensor of per-member steps."""
         out = base
         for w, t in zip(weights, terms):
-            if w != 0.0:
-                term = (h * w) * t
-                out = term if out is None else out + term
+            if w == 0.0:
+                continue
+            if out is None:
+                out = (h * w) * t
+            elif isinstance(h, torch.Tensor):
+                out = torch.addcmul(out, h * w, t)
+            else:
+                out = torch.add(out, t, alpha=h * w)
         return out
 
     def _rk(self, x, v, ph, omega, a, h, acc0):
