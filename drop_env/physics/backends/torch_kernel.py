@@ -88,11 +88,12 @@ class TorchKernel(Kernel):
             substep captured in graphs; CUDA only). ``True``/``False`` mean
             ``"compile"``/``"eager"``.
         scatter: how spring forces are summed onto masses: ``"index_add"``
-            (``index_add_`` over both endpoints), ``"matmul"`` (a dense E×N incidence
+            (``index_add_`` over both endpoints), ``"matmul"`` (a dense N×E incidence
             matmul), ``"segment"`` (each mass gathers its own springs, padded to the
-            largest degree). ``"auto"``: index_add on CPU (measured fastest there);
-            on CUDA ``matmul`` when eager or graphed, ``segment`` when compiled. Both
-            are deterministic, which index_add_'s atomics on CUDA are not.
+            largest degree). ``"auto"``: index_add on CPU (as fast as matmul there for
+            the default network, and it scales with the edge count, not N·E); matmul on
+            CUDA, deterministic where index_add_'s atomics are not (segment in float32
+            when TF32 matmuls are allowed).
     """
 
     backend = "torch"
@@ -102,12 +103,12 @@ class TorchKernel(Kernel):
         self.device = _check_device(device)
         if isinstance(dtype, torch.dtype):
             dtype = str(dtype).removeprefix("torch.")
-        if dtype not in DTYPES:
+        if not isinstance(dtype, str) or dtype not in DTYPES:
             raise ValueError(f"dtype={dtype!r} is not supported; use 'float64' (default) or 'float32'")
         self.dtype = DTYPES[dtype]
         cuda = self.device.type == "cuda"
-        mode = {True: "compile", False: "eager"}.get(compile, compile) if isinstance(compile, bool) else compile
-        if mode not in COMPILE_MODES:
+        mode = ("compile" if compile else "eager") if isinstance(compile, bool) else compile
+        if not isinstance(mode, str) or mode not in COMPILE_MODES:
             raise ValueError(f"compile={compile!r} is not a mode; use one of {COMPILE_MODES}")
         if mode == "auto":
             mode = "graph" if cuda else "eager"
@@ -115,10 +116,17 @@ class TorchKernel(Kernel):
             raise ValueError(f"compile={mode!r} captures CUDA graphs and needs device='cuda' "
                              f"(got {str(self.device)!r}); use compile='eager' or 'compile' on the CPU")
         self.compile_mode = mode
-        if scatter not in SCATTERS:
+        if not isinstance(scatter, str) or scatter not in SCATTERS:
             raise ValueError(f"scatter={scatter!r} is not a method; use one of {SCATTERS}")
+        # A float32 matmul on CUDA runs in TF32 (10-bit mantissa) once the user allows it,
+        # which would round every spring force to ~1e-3.
+        tf32 = cuda and self.dtype == torch.float32 and torch.backends.cuda.matmul.allow_tf32
         if scatter == "auto":
-            scatter = "index_add" if not cuda else ("segment" if mode.startswith("compile") else "matmul")
+            scatter = "index_add" if not cuda else ("segment" if tf32 else "matmul")
+        elif scatter == "matmul" and tf32:
+            warnings.warn("scatter='matmul' in float32 with TF32 matmuls allowed rounds the spring forces to "
+                          "~1e-3; use scatter='segment' or torch.backends.cuda.matmul.allow_tf32 = False",
+                          stacklevel=2)
         self.scatter = scatter
         if self.dtype == torch.float32 and scene.adaptive and scene.rtol < 1e-5:
             warnings.warn(f"rtol={scene.rtol:g} with dtype='float32': float32 resolves ~1e-7 relative, so "
@@ -128,6 +136,7 @@ class TorchKernel(Kernel):
         self._tableau_floats()
         self._run = None  # the static tensors of the batch size last used
         self._blocks = {}  # (key) -> callable running one block on self._run
+        self._live = False  # a call's state is on the device: no capture may run now
         step = self._step_adaptive if scene.adaptive else self._step_fixed
         self._step = torch.compile(step) if mode.startswith("compile") else step
 
@@ -373,6 +382,8 @@ class TorchKernel(Kernel):
         """A callable that runs ``count`` steps on the static tensors: plain calls
         (eager, compile) or the replay of a CUDA graph captured once per key."""
         if key not in self._blocks:
+            # A capture's warm-up runs would overwrite the state of a call in progress.
+            assert not (self._live and self.compile_mode.endswith("graph")), f"block {key} built mid-call"
             R, step = self._run, self._step
 
             def block():
@@ -494,26 +505,23 @@ class TorchKernel(Kernel):
         B = st.batch_size
         n_samples = next(iter(record.values())).shape[1] if record else 0
         R = self._prepare(B, n_samples)
-        if self.compile_mode.endswith("graph") and n_steps > 0:
+        if n_steps > 0:
             # Capture first: the warm-up runs scribble on the static state.
-            self._build_blocks(n_steps)
+            for k in {self._block_size, 1}:
+                self._block(("block", k), k)
         self._upload(R, st, a, omega, n_steps)
-        self._start(R, n_steps)
-        if self.scene.adaptive:
-            out = self._run_adaptive(R, n_steps, record)
-        else:
-            out = self._run_fixed(R, n_steps, record)
+        self._live = True
+        try:
+            self._start(R, n_steps)
+            if self.scene.adaptive:
+                out = self._run_adaptive(R, n_steps, record)
+            else:
+                out = self._run_fixed(R, n_steps, record)
+        finally:
+            self._live = False
         self._download(R, st)
         for name, buf in out.items():
             record[name][...] = _host_record(buf)
-
-    def _build_blocks(self, n_steps):
-        """Build every block (graph) this call will replay, before the state is uploaded."""
-        sizes = {self._block_size} if n_steps >= self._block_size else set()
-        if n_steps % self._block_size or self.scene.adaptive:
-            sizes.add(1)
-        for k in sizes:
-            self._block(("block", k), k)
 
     def _run_fixed(self, R, n_steps, record):
         bufs = {name: self._device_buffer(name, R.x.shape[-1], buf.shape[1]) for name, buf in record.items()}
