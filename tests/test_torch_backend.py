@@ -57,17 +57,24 @@ def _assert_agree(ref, ours, tol, step_size_rtol=1e-12):
 
 
 def _both(scene, batch, n_steps, a, f, *, seed=21, torch_options=None, calls=1, **init):
-    """The numpy and torch rollouts of the same start (cut into ``calls`` equal calls)."""
+    """The numpy and torch rollouts of the same start, cut into ``calls`` equal calls:
+    two lists of rollouts, one per call."""
     out = []
     for backend, opts in (("numpy", {}), ("torch", torch_options or {})):
         k = build_kernel(scene, backend=backend, **opts)
         st = k.initial_state(batch, rng=seed, **init)
+        rolls = []
         with np.errstate(all="ignore"):  # the reference computes a failing step in the open
             for _ in range(calls):
-                roll = k.advance(st, n_steps // calls, a, f)
-                st = roll.state
-        out.append(roll)
+                rolls.append(k.advance(st, n_steps // calls, a, f))
+                st = rolls[-1].state
+        out.append(rolls)
     return out
+
+
+def _assert_all_agree(refs, ours, tol, step_size_rtol=1e-12):
+    for ref, our in zip(refs, ours, strict=True):
+        _assert_agree(ref, our, tol, step_size_rtol)
 
 
 @pytest.mark.parametrize("forcing", [True, False])
@@ -77,7 +84,7 @@ def test_torch_agrees_with_numpy_reference(damping, forcing):
     # same states, records, step counts and force evaluations (B = 3, different a′, f′).
     sc = Scene(damping=damping, forcing=forcing, record=ALL_RECORDS, record_every=10)
     a, f = _batch_params(3, 20)
-    ref, ours = _both(sc, 3, 300, a, f, perturbation=0.05)
+    (ref,), (ours,) = _both(sc, 3, 300, a, f, perturbation=0.05)
     assert np.all(ref.state.status == 0)
     _assert_agree(ref, ours, 1e-12)
 
@@ -89,16 +96,14 @@ def test_torch_agrees_with_numpy_reference_for_every_tableau(integrator):
     damping = "none" if TABLEAUS[integrator].position_forces_only else "relative"
     sc = Scene(damping=damping, integrator=integrator, record=("positions", "energy"), record_every=20)
     a, f = _batch_params(2, 22)
-    ref, ours = _both(sc, 2, 200, a, f, seed=23, calls=2, perturbation=0.05)
-    _assert_agree(ref, ours, 1e-12)
+    _assert_all_agree(*_both(sc, 2, 200, a, f, seed=23, calls=2, perturbation=0.05), 1e-12)
 
 
 @pytest.mark.parametrize("scatter", ["index_add", "matmul", "segment"])
 def test_every_scatter_method_agrees(scatter):
     sc = Scene(damping="axial", record=("positions",), record_every=25)
     a, f = _batch_params(3, 24)
-    ref, ours = _both(sc, 3, 100, a, f, torch_options={"scatter": scatter}, perturbation=0.05)
-    _assert_agree(ref, ours, 1e-12)
+    _assert_all_agree(*_both(sc, 3, 100, a, f, torch_options={"scatter": scatter}, perturbation=0.05), 1e-12)
 
 
 # bs32 is of order 3: at rtol 1e-8 it would need ~100 trial steps per interval.
@@ -116,10 +121,11 @@ def test_adaptive_agrees_with_numpy_reference(integrator, rtol, atol, n_steps):
     sc = Scene(integrator=integrator, adaptive=True, dt=0.05, rtol=rtol, atol=atol,
                record=ALL_RECORDS, record_every=4)
     a, f = np.array([4.8, 8.0, 2.0]), np.array([1.38, 0.7, 2.9])
-    ref, ours = _both(sc, 3, n_steps, a, f, seed=3, calls=2, perturbation=0.05)
-    assert np.all(ref.state.status == 0) and np.all(ref.state.step == n_steps)
-    assert np.all(ref.state.rhs_evals > 3 * n_steps * TABLEAUS[integrator].evals_per_step)  # it did adapt
-    _assert_agree(ref, ours, 1e-10, step_size_rtol=1e-6)
+    refs, ours = _both(sc, 3, n_steps, a, f, seed=3, calls=2, perturbation=0.05)
+    end = refs[-1].state
+    assert np.all(end.status == 0) and np.all(end.step == n_steps)
+    assert np.all(end.rhs_evals > 3 * n_steps * TABLEAUS[integrator].evals_per_step)  # it did adapt
+    _assert_all_agree(refs, ours, 1e-10, step_size_rtol=1e-6)
 
 
 def test_adaptive_blow_up_agrees_with_numpy_reference():
@@ -128,19 +134,29 @@ def test_adaptive_blow_up_agrees_with_numpy_reference():
     # that state (and its energy) in its later samples; the others run on.
     sc = Scene(integrator="dopri5", adaptive=True, dt=0.05, record=("positions", "energy"), record_every=2)
     a, f = np.array([4.8, 1e5, 300.0]), np.array([1.38, 1.0, 1.1])
-    ref, ours = _both(sc, 3, 40, a, f, seed=1, perturbation=0.05)
-    assert list(ref.state.status) == [0, 3, 0]
-    _assert_agree(ref, ours, 1e-10, step_size_rtol=1e-6)
+    refs, ours = _both(sc, 3, 40, a, f, seed=1, calls=2, perturbation=0.05)
+    assert list(refs[0].state.status) == [0, 3, 0]
+    _assert_all_agree(refs, ours, 1e-10, step_size_rtol=1e-6)
 
 
 @pytest.mark.parametrize("case", list(BLOWUPS))
 def test_blow_up_reported_like_the_numpy_reference(case):
     sc, a, f, phase, code = BLOWUPS[case]
     sc = replace(sc, record=("positions", "energy"), record_every=1)
-    ref, ours = _both(sc, 1, 500, a, f, phase=phase)
+    (ref,), (ours,) = _both(sc, 1, 500, a, f, phase=phase)
     assert ours.state.status[0] == code and ours.state.fail_step[0] == ref.state.fail_step[0] >= 2
     assert np.all(np.isfinite(ours.state.positions)) and np.all(np.isfinite(ours.record["energy"]))
     _assert_agree(ref, ours, 1e-12)
+
+
+def test_member_stopped_in_an_earlier_call_stays_frozen_like_the_reference():
+    # h = 0.1 and a′ = 20 stop member 1 in the first call; in the second it is not
+    # advanced, and its samples repeat its frozen state and that state's energy.
+    sc = Scene(dt=0.1, record=("positions", "energy"), record_every=1)
+    a, f = np.array([0.0, 20.0, 5.0]), np.array([1.0, 1.0, 0.7])
+    refs, ours = _both(sc, 3, 80, a, f, seed=30, calls=2, perturbation=0.01)
+    assert list(refs[0].state.status != 0) == [False, True, False]
+    _assert_all_agree(refs, ours, 1e-12)
 
 
 def test_cutting_a_run_into_calls_changes_nothing():
@@ -192,9 +208,11 @@ def test_graph_block_logic_agrees_with_numpy_reference(case):
 def test_float32_error_against_float64_is_measured_and_bounded(measured):
     # In float32 every substep rounds the state onto the float32 grid: the increment
     # h·v (~1e-5 here) lands within half an ulp of |x|, so after n substeps the drift
-    # from this alone is at most n·ulp(max|x|)/2 (all roundings the same way) and
-    # ~√n·ulp/2 when they are random; the force work, also in float32, adds relative
-    # 1e-7 errors to the increments, much less. Bound: n·ulp(max|x|)/2.
+    # from this alone is at most n·ulp(max|x|)/2 (all roundings the same way), ~√n·ulp/2
+    # when they are random; the force work, also in float32, adds relative 1e-7 errors to
+    # the increments, far less. Velocities round the same way on their own grid, and
+    # also feel the position error through the springs (stiffness ~3 near rest) for a
+    # time t: n·ulp(max|v|)/2 + 3·t·(position bound).
     n = 1000
     sc = Scene(damping="axial")
     a, f = np.array([4.8, 8.0, 2.0, 0.0]), np.array([1.38, 0.7, 3.0, 1.0])
@@ -204,14 +222,14 @@ def test_float32_error_against_float64_is_measured_and_bounded(measured):
     assert r32.state.positions.dtype == np.float64 and np.all(r32.state.status == 0)
     ex = np.abs(r32.state.positions - r64.state.positions).max()
     ev = np.abs(r32.state.velocities - r64.state.velocities).max()
-    x_max = np.abs(r64.state.positions).max()
-    half_ulp = np.spacing(np.float32(x_max)) / 2
-    bound = n * half_ulp
+    half_ulp = lambda arr: np.spacing(np.float32(np.abs(arr).max())) / 2  # noqa: E731
+    bound_x = n * half_ulp(r64.state.positions)
+    bound_v = n * half_ulp(r64.state.velocities) + 3.0 * n * sc.dt * bound_x
     measured["torch float32 vs float64, RK4 dt 1e-3, 1000 substeps"] = (
-        f"max position error {ex:.2e} (bound n·ulp/2 = {bound:.2e}; √n·ulp/2 = {np.sqrt(n) * half_ulp:.2e}), "
-        f"max velocity error {ev:.2e}")
-    assert 1e-9 < ex <= bound  # above float64 rounding: it really ran in float32
-    assert ev <= bound * 10  # velocities ~10x the positions' speed scale here (|v| <= 3)
+        f"max position error {ex:.2e} (bound n·ulp/2 = {bound_x:.2e}; √n·ulp/2 = "
+        f"{np.sqrt(n) * half_ulp(r64.state.positions):.2e}), max velocity error {ev:.2e} (bound {bound_v:.2e})")
+    assert 1e-9 < ex <= bound_x  # above float64 rounding: it really ran in float32
+    assert ev <= bound_v
     assert np.array_equal(r32.state.step, r64.state.step)
 
 
@@ -273,5 +291,4 @@ def test_compiled_substep_agrees_with_numpy_reference():
     # torch.compile of the substep (opt-in on the CPU: it compiles for ~10-30 s).
     sc = Scene(damping="axial", record=("positions",), record_every=10)
     a, f = _batch_params(2, 28)
-    ref, ours = _both(sc, 2, 50, a, f, torch_options={"compile": "compile"}, perturbation=0.05)
-    _assert_agree(ref, ours, 1e-12)
+    _assert_all_agree(*_both(sc, 2, 60, a, f, torch_options={"compile": "compile"}, calls=2, perturbation=0.05), 1e-12)
