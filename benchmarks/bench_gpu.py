@@ -37,7 +37,9 @@ from drop_env import Scene, build_kernel  # noqa: E402
 
 A, F = 4.8, 1.38
 BATCHES = (1, 64, 1024, 8192, 65536)
-ALL_MODES = ("eager", "graph", "compile", "compile+graph")
+# compile+graph before compile: they share the compiled substep, and under a time
+# budget the figure that matters more comes first.
+ALL_MODES = ("eager", "graph", "compile+graph", "compile")
 
 
 def device_name(device: str) -> str:

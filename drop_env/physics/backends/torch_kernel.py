@@ -138,6 +138,9 @@ class TorchKernel(Kernel):
         self._blocks = {}  # (key) -> callable running one block on self._run
         self._live = False  # a call's state is on the device: no capture may run now
         step = self._step_adaptive if scene.adaptive else self._step_fixed
+        # torch's automatic dynamic shapes: the first batch size gets code specialised to
+        # it (an env's B stays fixed), a second one a recompile that serves all others.
+        # Compiled graphs are shared by kernels with the same scene physics and dtype.
         self._step = torch.compile(step) if mode.startswith("compile") else step
 
     # ---------------------------------------------------------------- set-up
