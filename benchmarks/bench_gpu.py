@@ -15,8 +15,9 @@ Before timing, every mode is checked against the numpy reference on a small batc
 records and a member that blows up (the GPU paths cannot be tested on a CPU-only CI).
 Each timed figure is the best of a few calls after a warm-up call (which captures the
 graphs and compiles); a call uploads the state, runs every substep on the device and
-downloads once, as a rollout does. After each float32 figure the same start is run in
-float64 for as many substeps and the largest position difference is reported. --budget
+downloads once, as a rollout does. All configurations at one B run the same substeps
+from the same start, so each end state is compared with the first float64 one: the
+float32 position error, and in float64 the gap between modes (rounding only). --budget
 (seconds) skips what is left once it is spent, so one command stays within a time limit.
 Prints a table, then a JSON line with every figure.
 """
@@ -130,11 +131,10 @@ def main(argv=None):
               f"{c['counts_equal']}  first call {c['first_call_s']} s")
 
     sc = Scene()
-    reference = build_kernel(sc, backend="torch", device=args.device, dtype="float64", compile="eager",
-                             scatter=args.scatter)
+    n_for, x_ref = {}, {}  # per batch size: the substeps of every timed call, the first float64 end state
     rows, skipped = [], []
     print(f"\n{'mode':14s} {'dtype':8s} {'B':>6s} {'substeps':>8s} {'member-substeps/s':>18s} {'ms/substep':>10s} "
-          f"{'f32 pos err':>11s} {'vs eager':>9s}")
+          f"{'f32 pos err':>11s} {'gap f64':>8s}")
     for mode in modes:
         kernels = {dt: build_kernel(sc, backend="torch", device=args.device, dtype=dt, compile=mode,
                                     scatter=args.scatter) for dt in dtypes}
@@ -146,26 +146,36 @@ def main(argv=None):
                 k = kernels[dtype]
                 st = k.initial_state(B, perturbation=0.01, rng=0)
                 k.advance(st, 32, A, F)  # warm-up: graphs captured, substep compiled
-                t = time.perf_counter()
-                k.advance(st, 32, A, F)
-                per = (time.perf_counter() - t) / 32
-                n = int(min(max(target / per, 32), 20000)) // 16 * 16
+                if B not in n_for:
+                    # The first configuration at this B sets the substeps for all others,
+                    # so that every end state can be compared with the first one.
+                    t = time.perf_counter()
+                    k.advance(st, 32, A, F)
+                    per = (time.perf_counter() - t) / 32
+                    n_for[B] = int(min(max(target / per, 32), 20000)) // 16 * 16
+                n = n_for[B]
                 secs, roll = timed(k, st, n, repeats)
                 row = {"mode": mode, "dtype": dtype, "batch": B, "substeps": n, "seconds": round(secs, 4),
-                       "member_substeps_per_s": B * n / secs}
-                ok = bool(np.all(roll.state.status == 0))
-                if (mode, dtype) != ("eager", "float64"):
-                    # The same start and substeps in eager float64: the float32 error, and
-                    # for the other modes in float64 their gap to eager (rounding only).
-                    x64 = reference.advance(st, n, A, F).state.positions
-                    gap = float(np.abs(roll.state.positions - x64).max())
-                    row["f32_position_error" if dtype == "float32" else "gap_to_eager"] = gap
-                row["all_running"] = ok
+                       "member_substeps_per_s": B * n / secs, "all_running": bool(np.all(roll.state.status == 0))}
+                x = roll.state.positions
+                if "float64" not in dtypes and B not in x_ref:
+                    # Only float32 asked: the float64 end state from the same mode, untimed.
+                    ref = build_kernel(sc, backend="torch", device=args.device, dtype="float64", compile=mode,
+                                       scatter=args.scatter)
+                    x_ref[B] = ref.advance(st, n, A, F).state.positions
+                    del ref
+                if dtype == "float64" and B not in x_ref:
+                    x_ref[B] = x
+                elif B in x_ref:
+                    # Against the first float64 end state of this B: the float32 error, or
+                    # in float64 the gap between modes (rounding only).
+                    gap = float(np.abs(x - x_ref[B]).max())
+                    row["f32_position_error" if dtype == "float32" else "gap_to_first_float64"] = gap
                 rows.append(row)
                 err = f"{row['f32_position_error']:.2e}" if "f32_position_error" in row else "-"
-                vs = f"{row['gap_to_eager']:.1e}" if "gap_to_eager" in row else "-"
+                vs = f"{row['gap_to_first_float64']:.1e}" if "gap_to_first_float64" in row else "-"
                 print(f"{mode:14s} {dtype:8s} {B:6d} {n:8d} {row['member_substeps_per_s']:18.4g} "
-                      f"{secs / n * 1e3:10.4f} {err:>11s} {vs:>9s}" + ("" if ok else "  (a member stopped!)"),
+                      f"{secs / n * 1e3:10.4f} {err:>11s} {vs:>8s}" + ("" if row["all_running"] else "  (a member stopped!)"),
                       flush=True)
         del kernels
         if cuda:

@@ -13,8 +13,9 @@ of substeps capturable as a CUDA graph and replayable at the cost of one launch
 (``compile="graph"``, the default on CUDA), and lets ``torch.compile`` fuse a substep's
 element-wise work (``compile="compile"``, opt-in; ``"compile+graph"`` does both on CUDA).
 The adaptive path runs one trial step per iteration for every member still running,
-masked the same way; the host only asks, every few iterations, how many intervals the
-slowest member still has to go.
+masked the same way. A trial lands at most one interval, so the host asks how many
+intervals the slowest member still has to go and runs that many trials before it asks
+again: a few questions per call, and never a trial that nobody needs.
 
 Float64 is the default. With ``dtype="float32"`` the positions, velocities and all the
 force work are float32; the forcing phase, the step sizes and the time within an
@@ -161,8 +162,9 @@ class TorchKernel(Kernel):
             inc[net.edges[:, 1], np.arange(e)] -= 1.0  # ... and its negative on j
             self._incidence = torch.as_tensor(inc, dtype=dt, device=dev)
         if self.scatter == "segment":
-            # Per mass: its springs as first endpoint (+), then as second (−), the order
-            # in which np.add.at sums them; padded with spring 0 at weight 0.
+            # Per mass: its springs as first endpoint (+), then as second (−), padded to
+            # the largest degree with spring 0 at weight 0 (which adds an exact 0 while
+            # that spring's force is finite, and NaN only to a member already blowing up).
             slots = [[(k, 1.0) for k in np.flatnonzero(net.edges[:, 0] == m)]
                      + [(k, -1.0) for k in np.flatnonzero(net.edges[:, 1] == m)] for m in range(n)]
             deg = max(1, max(len(s) for s in slots))
