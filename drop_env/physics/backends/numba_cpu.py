@@ -227,9 +227,12 @@ def _combine(out, base, flat_states, flat_acc, partitioned, wv, wx, n_terms, own
                 out[z] += c * v[half + z]
 
 
-@njit(inline="always", **_jit)
+@njit(**_jit, **_noalias_option())
 def _combine_lanes(out, base, states, accs, wv, wx, n_terms, own, h):
-    """_combine with a step h[l] of its own for every member l, on (4, N, L) arrays."""
+    """_combine with a step h[l] of its own for every member l, on (4, N, L) arrays
+    (written for any tableau, partitioned or not). Compiled apart with noalias: out is
+    a stage of ``states`` but never one that is read through it (the loops over members
+    would otherwise carry run-time overlap checks, costly for short chunks)."""
     _, N, L = out.shape
     for c in range(2):
         for n in range(N):
@@ -414,6 +417,74 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
     phase[b0:b0 + L] = ph
 
 
+@njit(**_jit, **_noalias_option())
+def _error_norms(errsum, err, cur, trial, stages, acc, te, h, rtol, atol):
+    """Sum over coordinates of (e / (atol + rtol·max(|y|, |y_new|)))² of every member into
+    errsum (L,), e = h Σ b_err k the error estimate, built in err (4, N, L) term by term
+    in the reference's order. One member runs flat loops over its coordinates."""
+    _, N, L = cur.shape
+    half = 2 * N * L
+    e = err.reshape(2 * half)
+    y0 = cur.reshape(2 * half)
+    y1 = trial.reshape(2 * half)
+    for z in range(2 * half):
+        e[z] = 0.0
+    for r in range(te.shape[0]):
+        w = te[r]
+        if w == 0.0:
+            continue
+        v = (cur if r == 0 else stages[r]).reshape(2 * half)
+        a = acc[r].reshape(half)
+        if L == 1:
+            c = h[0] * w
+            for z in range(half):
+                e[z] += c * v[half + z]
+                e[half + z] += c * a[z]
+        else:
+            for q in range(2 * N):
+                for l in range(L):
+                    e[q * L + l] += (h[l] * w) * v[half + q * L + l]
+                    e[half + q * L + l] += (h[l] * w) * a[q * L + l]
+    for l in range(L):
+        errsum[l] = 0.0
+    if L == 1:
+        total = 0.0
+        for z in range(2 * half):
+            q = e[z] / (atol + rtol * max(abs(y0[z]), abs(y1[z])))
+            total += q * q
+        errsum[0] = total
+    else:
+        for q in range(4 * N):
+            for l in range(L):
+                z = q * L + l
+                u = e[z] / (atol + rtol * max(abs(y0[z]), abs(y1[z])))
+                errsum[l] += u * u
+
+
+@njit(**_jit, **_noalias_option())
+def _move_lanes(cur, trial, kept, acc0, acc_last, take, back, landed):
+    """The state moves of one adaptive pass, for the whole chunk: an accepted member takes
+    its trial state and its last stage's accelerations (FSAL), a stopped one returns to
+    its kept state, and one that completed an interval keeps its new state."""
+    _, N, L = cur.shape
+    for c in range(4):
+        for n in range(N):
+            for l in range(L):
+                y = cur[c, n, l]
+                if take[l]:
+                    y = trial[c, n, l]
+                elif back[l]:
+                    y = kept[c, n, l]
+                cur[c, n, l] = y
+                if landed[l]:
+                    kept[c, n, l] = y
+    for c in range(2):
+        for n in range(N):
+            for l in range(L):
+                if take[l]:
+                    acc0[c, n, l] = acc_last[c, n, l]
+
+
 @njit(**_jit)
 def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L):
     """n intervals dt for members b0..b0+L-1, each member with steps of its own.
@@ -421,22 +492,29 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     The algorithm of the numpy reference (``NumpyKernel._run_adaptive``): every pass is
     one trial step of every member still inside its n intervals (a finished or stopped
     member rides along with h = 0). The tableau is FSAL, so the last stage's force pass
-    also checks the trial state.
+    also checks the trial state. The decisions are taken member by member; the state
+    moves they imply are then made for the whole chunk in loops over members, and a
+    single member combines its stages with the flat loops of the fixed-step kernel.
     """
     Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size = state
     amp, omega = drive
     ei, ej, rest, irest, fixed_idx = net
-    ta, tx, tb, tbx, tc, te, _, _, exponent = tableau
+    ta, tx, tb, tbx, tc, te, partitioned, _, exponent = tableau
     n_steps, dt, b, forcing, min_stretch, max_growth, every, _, _, rtol, atol = params
     rec, RQ, RE, RP = records
     N = Q.shape[1]
     S = tb.shape[0]
+    size = 4 * N * L
     cur = np.ascontiguousarray(Q[:, :, b0:b0 + L])
-    flat_cur = cur.reshape(4 * N * L)
     kept = cur.copy()  # the state at the end of the last whole interval
     trial = np.empty_like(cur)
+    err = np.empty_like(cur)
     stages = np.empty((S, 4, N, L))
     acc = np.empty((S, 2, N, L))
+    flat_cur = cur.reshape(size)
+    flat_trial = trial.reshape(size)
+    flat_stages = stages.reshape((S, size))
+    flat_acc = acc.reshape((S, size // 2))
     kin = np.empty(L)
     scratch = np.empty(L)
     springs = np.empty((4, ei.shape[0]))
@@ -451,6 +529,9 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     tau = np.zeros(L)
     done = np.zeros(L, np.int64)
     lands = np.zeros(L, np.bool_)
+    take = np.zeros(L, np.bool_)  # this pass: the trial state is accepted
+    back = np.zeros(L, np.bool_)  # this pass: the member stops at its kept state
+    landed = np.zeros(L, np.bool_)  # this pass: an interval is complete
     last_e = np.zeros(L)
     lane_amp = amp[b0:b0 + L].copy()
     lane_omega = omega[b0:b0 + L].copy()
@@ -489,7 +570,10 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
         if n_active == 0:
             break
         for st in range(1, S):
-            _combine_lanes(stages[st], cur, stages, acc, ta[st], tx[st], st, 1, hi)
+            if L == 1:
+                _combine(flat_stages[st], flat_cur, flat_stages, flat_acc, partitioned, ta[st], tx[st], st, 1, hi[0])
+            else:
+                _combine_lanes(stages[st], cur, stages, acc, ta[st], tx[st], st, 1, hi)
             for l in range(L):
                 sph[l] = _stage_phase(ph[l], tc[st], hi[l], lane_omega[l])
             if st == S - 1:
@@ -501,71 +585,57 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
             else:
                 _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                             forcing, min_lam, pot, scratch, springs)
-        _combine_lanes(trial, cur, stages, acc, tb, tbx, S, 0, hi)
-        # The error estimate h Σ b_err k of every coordinate, summed in the reference's order.
+        if L == 1:
+            _combine(flat_trial, flat_cur, flat_stages, flat_acc, partitioned, tb, tbx, S, 0, hi[0])
+        else:
+            _combine_lanes(trial, cur, stages, acc, tb, tbx, S, 0, hi)
+        _error_norms(errsum, err, cur, trial, stages, acc, te, hi, rtol, atol)
+        _kinetic(trial, flat_trial, kin)
         for l in range(L):
-            errsum[l] = 0.0
-        for c in range(4):
-            for n in range(N):
-                for l in range(L):
-                    e = 0.0
-                    for r in range(S):
-                        if te[r] != 0.0:
-                            if c >= 2:
-                                k = acc[r, c - 2, n, l]
-                            elif r == 0:
-                                k = cur[2 + c, n, l]
-                            else:
-                                k = stages[r, 2 + c, n, l]
-                            e += (hi[l] * te[r]) * k
-                    scale = atol + rtol * max(abs(cur[c, n, l]), abs(trial[c, n, l]))
-                    errsum[l] += (e / scale) * (e / scale)
-        for l in range(L):
+            take[l] = False
+            back[l] = False
+            landed[l] = False
             if hi[l] == 0.0:
                 continue
             rhs_evals[b0 + l] += S - 1
-            err = math.sqrt(errsum[l] / (4 * N))
-            if not math.isfinite(err):
-                err = np.inf
-            ok = err <= 1.0
-            factor = _step_factor(err, exponent)
+            e = math.sqrt(errsum[l] / (4 * N))
+            if not math.isfinite(e):
+                e = np.inf
+            ok = e <= 1.0
+            factor = _step_factor(e, exponent)
             h_new = hi[l] * (factor if ok else min(factor, 1.0))
             # After a comfortable landing keep the step the interval's end clipped.
             h[l] = max(h[l], h_new) if (ok and lands[l] and factor >= 1.0) else h_new
-            code = OK
-            k_e = 0.0
             if not ok:
                 if h[l] >= h_min:
                     continue
                 code = STEP_SIZE
             else:
-                for c in range(2, 4):
-                    for n in range(N):
-                        k_e += 0.5 * trial[c, n, l] * trial[c, n, l]
-                code = _failure(k_e + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+                code = _failure(kin[l] + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
             if code != OK:
                 # Stop at the end of the last whole interval.
                 alive[l] = False
+                back[l] = True
                 status[b0 + l] = code
                 fail_step[b0 + l] = step[b0 + l] + 1
-                cur[:, :, l] = kept[:, :, l]
                 ph[l] = kept_ph[l]
                 last_e[l] = kept_e[l]
                 continue
-            cur[:, :, l] = trial[:, :, l]
-            acc[0, :, :, l] = acc[S - 1, :, :, l]
+            take[l] = True
             ph[l] = _stage_phase(ph[l], 1.0, hi[l], lane_omega[l])
-            last_e[l] = k_e + pot[l]
+            last_e[l] = kin[l] + pot[l]
             tau[l] += hi[l]
             if lands[l]:
+                landed[l] = True
                 tau[l] = 0.0
                 done[l] += 1
                 step[b0 + l] += 1
-                kept[:, :, l] = cur[:, :, l]
                 kept_ph[l] = ph[l]
                 kept_e[l] = last_e[l]
-                if done[l] % every == 0:
-                    _store(rec, RQ, RE, RP, done[l] // every - 1, b0 + l, cur, l, last_e[l], ph[l])
+        _move_lanes(cur, trial, kept, acc[0], acc[S - 1], take, back, landed)
+        for l in range(L):
+            if landed[l] and done[l] % every == 0:
+                _store(rec, RQ, RE, RP, done[l] // every - 1, b0 + l, cur, l, last_e[l], ph[l])
     # A stopped member repeats its frozen state (and its energy) from then on.
     for l in range(L):
         for m in range(done[l] // every, n_steps // every):
