@@ -10,11 +10,11 @@ import math
 from dataclasses import dataclass, field, fields
 
 from ..network.spec import NetworkSpec
+from ..physics.backends import BACKENDS
 from ..physics.stability import Stability
 from ..scene import Scene
 
 OBS_MODES = ("features", "full")
-BACKENDS = ("numba", "numpy")
 
 # The regime map of the paper (its figures use 0.5 <= a' <= 7.12, 1.22 <= f' <= 1.8 and
 # its bifurcation diagram spans roughly these ranges): the defaults of the action mapping.
@@ -74,7 +74,8 @@ class EnvConfig:
             the reward each step.
         instability_penalty: subtracted from the reward on the step at which the
             simulation blows up (the episode then terminates).
-        backend: kernel backend, ``"numba"`` (fast) or ``"numpy"`` (reference).
+        backend: kernel backend, ``"numba"`` (fast), ``"numpy"`` (reference) or
+            ``"torch"`` (its CPU device; a batch of envs gains from it only on a GPU).
         stability: blow-up limits (:class:`drop_env.Stability`).
         render_size: (width, height) of rendered frames in pixels.
     """
