@@ -11,8 +11,8 @@ batch to vectorise over: its springs vectorise over springs instead.
 Spring force on mass i, with d = x_j − x_i, Δ = |d|, δ the rest length and λ = Δ/δ:
 (λ − 1/λ²) d/Δ = (1/δ − δ²/Δ³) d, so one 1/√(d·d) per spring is all the spring needs.
 Everything the scene switches off is skipped: the damping law is a compile-time constant
-(0 none, 1 axial, 2 relative, 3 paper-eq7; one compiled kernel each), and the forcing and
-each record are branches outside the loops.
+(0 none, 1 axial, 2 relative, 3 paper-eq7, and 4 for none with a partitioned tableau; one
+compiled kernel each), and the forcing and each record are branches outside the loops.
 """
 from __future__ import annotations
 
@@ -29,6 +29,10 @@ from ..step_control import step_factor
 
 CHUNK = 32
 TWO_PI = 2.0 * math.pi
+# The "law" of an undamped run with a partitioned tableau (velocity Verlet): the forces of
+# law 0, and the partitioned combinations compiled in. A runtime branch between the two
+# kinds of combination in the stage loop cost a single member 8 %.
+PARTITIONED = 4
 
 # error_model="numpy": a zero-length spring gives inf/NaN (caught by the check) instead of
 # raising, and it keeps the division branch-free so the loops vectorise.
@@ -180,39 +184,45 @@ def _derivative(law, check, q, acc, ph, amp, ei, ej, rest, irest, fixed_idx, b, 
 
 
 @njit(inline="always", **_jit)
-def _combine(out, base, flat_states, flat_acc, partitioned, wv, wx, n_terms, own, h):
-    """out = base + h Σ_{r < n_terms} (wx[r] v_r, wv[r] a_r), v_r the velocities of stage
+def _combine(out, base, flat_states, flat_acc, w, row, n_terms, h):
+    """out = base + h Σ_{r < n_terms} w[row, r] (v_r, a_r), v_r the velocities of stage
     state r (state 0 is base itself) and a_r its accelerations; the copy fused with the
     first term. The derivative of a position is the stage's own velocity, so it is read
-    where it is instead of being copied into a derivative array. A partitioned method
-    may weight ``own`` velocities, those of out itself (index n_terms), for its
-    positions: they are made first."""
+    where it is instead of being copied into a derivative array. The weights come as a
+    whole table and a row: a row view per call would cost a reference count, which a
+    single member notices."""
     half = out.shape[0] // 2
-    if not partitioned:
-        fresh = True
-        for r in range(n_terms):
-            c = h * wv[r]
-            if c == 0.0:
-                continue
-            v = base if r == 0 else flat_states[r]
-            a = flat_acc[r]
-            if fresh:
-                for z in range(half):
-                    out[z] = base[z] + c * v[half + z]
-                    out[half + z] = base[half + z] + c * a[z]
-                fresh = False
-            else:
-                for z in range(half):
-                    out[z] += c * v[half + z]
-                    out[half + z] += c * a[z]
+    fresh = True
+    for r in range(n_terms):
+        c = h * w[row, r]
+        if c == 0.0:
+            continue
+        v = base if r == 0 else flat_states[r]
+        a = flat_acc[r]
         if fresh:
-            for z in range(out.shape[0]):
-                out[z] = base[z]
-        return
+            for z in range(half):
+                out[z] = base[z] + c * v[half + z]
+                out[half + z] = base[half + z] + c * a[z]
+            fresh = False
+        else:
+            for z in range(half):
+                out[z] += c * v[half + z]
+                out[half + z] += c * a[z]
+    if fresh:
+        for z in range(out.shape[0]):
+            out[z] = base[z]
+
+
+@njit(inline="always", **_jit)
+def _combine_partitioned(out, base, flat_states, flat_acc, wv, wx, row, n_terms, own, h):
+    """_combine for a partitioned method: velocities weighted by wv, positions by wx, which
+    may weight ``own`` velocities, those of out itself (index n_terms): they are made
+    first. Kept apart from _combine: one function with both branches vectorised worse."""
+    half = out.shape[0] // 2
     for z in range(half):
         out[half + z] = base[half + z]
     for r in range(n_terms):
-        c = h * wv[r]
+        c = h * wv[row, r]
         if c != 0.0:
             a = flat_acc[r]
             for z in range(half):
@@ -220,15 +230,23 @@ def _combine(out, base, flat_states, flat_acc, partitioned, wv, wx, n_terms, own
     for z in range(half):
         out[z] = base[z]
     for r in range(n_terms + own):
-        c = h * wx[r]
+        c = h * wx[row, r]
         if c != 0.0:
-            v = out if r == n_terms else (base if r == 0 else flat_states[r])
+            u = out if r == n_terms else (base if r == 0 else flat_states[r])
             for z in range(half):
-                out[z] += c * v[half + z]
+                out[z] += c * u[half + z]
+
+
+@njit(inline="always", **_jit)
+def _combine_any(out, base, flat_states, flat_acc, partitioned, wv, wx, row, n_terms, own, h):
+    if partitioned:
+        _combine_partitioned(out, base, flat_states, flat_acc, wv, wx, row, n_terms, own, h)
+    else:
+        _combine(out, base, flat_states, flat_acc, wv, row, n_terms, h)
 
 
 @njit(**_jit, **_noalias_option())
-def _combine_lanes(out, base, states, accs, wv, wx, n_terms, own, h):
+def _combine_lanes(out, base, states, accs, wv, wx, row, n_terms, own, h):
     """_combine with a step h[l] of its own for every member l, on (4, N, L) arrays
     (written for any tableau, partitioned or not). Compiled apart with noalias: out is
     a stage of ``states`` but never one that is read through it (the loops over members
@@ -240,18 +258,18 @@ def _combine_lanes(out, base, states, accs, wv, wx, n_terms, own, h):
                 out[2 + c, n, l] = base[2 + c, n, l]
                 out[c, n, l] = base[c, n, l]
     for r in range(n_terms):
-        if wv[r] != 0.0:
+        if wv[row, r] != 0.0:
             for c in range(2):
                 for n in range(N):
                     for l in range(L):
-                        out[2 + c, n, l] += h[l] * wv[r] * accs[r, c, n, l]
+                        out[2 + c, n, l] += h[l] * wv[row, r] * accs[r, c, n, l]
     for r in range(n_terms + own):
-        if wx[r] != 0.0:
+        if wx[row, r] != 0.0:
             v = out if r == n_terms else (base if r == 0 else states[r])
             for c in range(2):
                 for n in range(N):
                     for l in range(L):
-                        out[c, n, l] += h[l] * wx[r] * v[2 + c, n, l]
+                        out[c, n, l] += h[l] * wx[row, r] * v[2 + c, n, l]
 
 
 @njit(inline="always", **_jit)
@@ -313,11 +331,12 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
     Q, phase, step, status, fail_step, energy_ref, rhs_evals, _ = state
     amp, omega = drive
     ei, ej, rest, irest, fixed_idx = net
-    ta, tx, tb, tbx, tc, _, partitioned, fsal, _ = tableau
+    wv, wx, tc, _, fsal, _ = tableau
+    partitioned = law == PARTITIONED
     n_steps, h, b, forcing, min_stretch, max_growth, every, _, _, _, _ = params
     rec, RQ, RE, RP = records
     N = Q.shape[1]
-    S = tb.shape[0]
+    S = tc.shape[0]
     size = 4 * N * L
     cur = np.ascontiguousarray(Q[:, :, b0:b0 + L])
     prev = cur.copy()
@@ -386,7 +405,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
             continue
 
         for st in range(1, S):
-            _combine(flat_stages[st], flat_cur, flat_stages, flat_acc, partitioned, ta[st], tx[st], st, 1, h)
+            _combine_any(flat_stages[st], flat_cur, flat_stages, flat_acc, partitioned, wv, wx, st, st, 1, h)
             for l in range(L):
                 sph[l] = _stage_phase(ph[l], tc[st], h, lane_omega[l])
             if fsal and st == S - 1:
@@ -401,7 +420,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
                             forcing, min_lam, pot, scratch, springs)
 
         # The new state goes into the buffer of the previous one, then the two swap.
-        _combine(flat_prev, flat_cur, flat_stages, flat_acc, partitioned, tb, tbx, S, 0, h)
+        _combine_any(flat_prev, flat_cur, flat_stages, flat_acc, partitioned, wv, wx, S, S, 0, h)
         for l in range(L):
             prev_ph[l] = ph[l]
             if alive[l]:
@@ -499,11 +518,12 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size = state
     amp, omega = drive
     ei, ej, rest, irest, fixed_idx = net
-    ta, tx, tb, tbx, tc, te, partitioned, _, exponent = tableau
+    wv, wx, tc, te, _, exponent = tableau
+    partitioned = law == PARTITIONED
     n_steps, dt, b, forcing, min_stretch, max_growth, every, _, _, rtol, atol = params
     rec, RQ, RE, RP = records
     N = Q.shape[1]
-    S = tb.shape[0]
+    S = tc.shape[0]
     size = 4 * N * L
     cur = np.ascontiguousarray(Q[:, :, b0:b0 + L])
     kept = cur.copy()  # the state at the end of the last whole interval
@@ -571,9 +591,9 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
             break
         for st in range(1, S):
             if L == 1:
-                _combine(flat_stages[st], flat_cur, flat_stages, flat_acc, partitioned, ta[st], tx[st], st, 1, hi[0])
+                _combine_any(flat_stages[st], flat_cur, flat_stages, flat_acc, partitioned, wv, wx, st, st, 1, hi[0])
             else:
-                _combine_lanes(stages[st], cur, stages, acc, ta[st], tx[st], st, 1, hi)
+                _combine_lanes(stages[st], cur, stages, acc, wv, wx, st, st, 1, hi)
             for l in range(L):
                 sph[l] = _stage_phase(ph[l], tc[st], hi[l], lane_omega[l])
             if st == S - 1:
@@ -586,9 +606,9 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
                 _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                             forcing, min_lam, pot, scratch, springs)
         if L == 1:
-            _combine(flat_trial, flat_cur, flat_stages, flat_acc, partitioned, tb, tbx, S, 0, hi[0])
+            _combine_any(flat_trial, flat_cur, flat_stages, flat_acc, partitioned, wv, wx, S, S, 0, hi[0])
         else:
-            _combine_lanes(trial, cur, stages, acc, tb, tbx, S, 0, hi)
+            _combine_lanes(trial, cur, stages, acc, wv, wx, S, S, 0, hi)
         _error_norms(errsum, err, cur, trial, stages, acc, te, hi, rtol, atol)
         _kinetic(trial, flat_trial, kin)
         for l in range(L):
@@ -650,8 +670,8 @@ def _run_chunks(law, state, drive, net, tableau, params, records, first, last):
     """Chunks first..last-1 of the batch, one after the other (one thread's share).
 
     state = (Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size),
-    drive = (amp, omega), net = (ei, ej, rest, irest, fixed_idx), tableau = (a, a_x, b,
-    b_x, c, b_err, partitioned, fsal, error exponent), params = (n_steps, h, b′, forcing,
+    drive = (amp, omega), net = (ei, ej, rest, irest, fixed_idx), tableau = (a over b,
+    a_x over b_x, c, b_err, fsal, error exponent), params = (n_steps, h, b′, forcing,
     min_stretch, max_growth, record_every, chunk, adaptive, rtol, atol), records = (rec,
     RQ, RE, RP).
     """
@@ -690,7 +710,13 @@ def _run_paper_eq7(state, drive, net, tableau, params, records, first, last):
     _run_chunks(3, state, drive, net, tableau, params, records, first, last)
 
 
-RUNNERS = {"none": _run_none, "axial": _run_axial, "relative": _run_relative, "paper-eq7": _run_paper_eq7}
+@njit(**_jit)
+def _run_partitioned(state, drive, net, tableau, params, records, first, last):
+    _run_chunks(PARTITIONED, state, drive, net, tableau, params, records, first, last)
+
+
+RUNNERS = {"none": _run_none, "axial": _run_axial, "relative": _run_relative, "paper-eq7": _run_paper_eq7,
+           "none, partitioned": _run_partitioned}
 
 
 def matching_order(edges: np.ndarray) -> np.ndarray:
@@ -755,13 +781,19 @@ class NumbaKernel(Kernel):
         self._rest = np.array(net.rest_lengths[order], dtype=float)
         self._irest = 1.0 / self._rest
         self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
-        self._run = RUNNERS[scene.damping]
         tab = self.tableau
+        if tab.a_x is not None and scene.damping != "none":
+            raise ValueError(f"integrator {tab.name!r}: the numba kernel runs partitioned methods without damping only")
+        self._run = RUNNERS["none, partitioned" if tab.a_x is not None else scene.damping]
         if scene.adaptive and not tab.fsal:
             raise ValueError(f"integrator {tab.name!r}: the numba kernel steps adaptively with FSAL pairs only")
         exponent = 1.0 / (min(tab.order, tab.err_order) + 1) if tab.adaptive else 0.0
-        weights = (tab.a, tab.a_pos, tab.b, tab.b_pos, tab.c, tab.b_err if tab.adaptive else np.zeros(tab.stages))
-        self._tab = tuple(np.array(t, dtype=float) for t in weights) + (tab.a_x is not None, tab.fsal, exponent)
+        # Stage rows and, last, the step's weights: one table for the velocities, one for
+        # the positions (the same numbers unless the method is partitioned).
+        wv = np.vstack([tab.a, tab.b])
+        wx = np.vstack([tab.a_pos, tab.b_pos])
+        err = tab.b_err if tab.adaptive else np.zeros(tab.stages)
+        self._tab = tuple(np.array(t, dtype=float) for t in (wv, wx, tab.c, err)) + (tab.fsal, exponent)
 
     def _advance(self, st, n_steps, a, omega, record):
         import numba
