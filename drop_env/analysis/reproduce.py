@@ -21,6 +21,7 @@ from .paper_cases import PAPER_CASES, case
 from .regime_map import RegimeMap, Sweep, plot_regime_map, sweep_regimes
 
 TWO_PI = 2.0 * np.pi
+PAPER_DT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,12 @@ class Plan:
     map_transient: float = 150.0
     map_window: float = 100.0
     dt_check: tuple = (6, 6)
-    dt_candidates: tuple = (1e-2, 5e-3, 2e-3)  # tried largest first
+    dt_candidates: tuple = (2e-2, 1e-2, 5e-3, 2e-3)  # tried largest first
+    # The step of the case runs. benchmarks/work_precision.py reads the class, lobe count
+    # and spectrum peak of the eight cases alike at every RK4 step from 0.0005 to 0.05
+    # (docs/PERFORMANCE.md); 0.02 is its recommendation for derived results, 20× cheaper
+    # than the paper's 0.001. The study checks it again on the base reading (below).
+    case_dt: float = 0.02
 
     @classmethod
     def quick(cls) -> "Plan":
@@ -54,7 +60,7 @@ class Plan:
 
 def readings(plan: Plan) -> list[Reading]:
     """The readings compared: each changes one thing of the base reading."""
-    base = Scene()
+    base = Scene(dt=plan.case_dt)
     run = CaseRun(transient=plan.transient, window=plan.window, sample_every=0.02)
     return [
         Reading("base", "triangulated lattice, axial damping, lattice start, perturbation 0.01, f′ cyclic", base, run),
@@ -112,12 +118,26 @@ def _rank(results: list[CaseResult]) -> tuple[int, int]:
     return _score(results)
 
 
+def _case_dt_check(reading: Reading) -> list[str]:
+    """The base reading's cases at the paper's dt = 0.001 against the study's step: the
+    verdicts each reads, case by case."""
+    fine = run_cases(replace(reading.scene, dt=PAPER_DT), PAPER_CASES, reading.run, keep_series=False)
+    coarse = run_cases(reading.scene, PAPER_CASES, reading.run, keep_series=False)
+    same = [_cell(x) == _cell(y) and x.lobes == y.lobes for x, y in zip(fine, coarse)]
+    lines = [f"base reading, dt = {reading.scene.dt:g} against dt = {PAPER_DT:g}: {sum(same)}/{len(same)} cases "
+             "read the same class, symmetry, inverted pair and dominant lobe count"]
+    lines += [f"{x.case.figure}: {_cell(x)} at dt = {PAPER_DT:g}, {_cell(y)} at dt = {reading.scene.dt:g}"
+              for x, y, ok in zip(fine, coarse, same) if not ok]
+    return lines
+
+
 def _dt_check(scene: Scene, plan: Plan, progress: bool) -> tuple[float, list[str]]:
     """Classify a small grid at the paper's dt and at larger ones; the largest dt that
     changes no class is used for the map."""
     na, nf = plan.dt_check
     sweep = Sweep(a=(plan.map_a[0], plan.map_a[1], na), f=(plan.map_f[0], plan.map_f[1], nf),
                   transient=plan.map_transient, window=plan.map_window, chunk=na * nf)
+    scene = replace(scene, dt=PAPER_DT)
     ref = sweep_regimes(scene, sweep, progress=progress, desc="dt check, dt=0.001")
     lines = [f"grid {na}×{nf} over the map's range, transient {plan.map_transient:g}, window {plan.map_window:g}"]
     chosen = scene.dt
@@ -171,7 +191,8 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     chosen = run_cases(chosen_rd.scene, PAPER_CASES, chosen_rd.run)
     by_name = {r.case.name: r for r in chosen}
 
-    # 3. step size for the map, measured, then the map
+    # 3. step size of the cases and of the map, measured, then the map
+    case_lines = _case_dt_check(tables[0][0])
     map_dt, dt_lines = _dt_check(chosen_rd.scene, plan, progress)
     sweep = Sweep(a=plan.map_a, f=plan.map_f, transient=plan.map_transient, window=plan.map_window,
                   perturbation=chosen_rd.run.perturbation, ramp=min(chosen_rd.run.ramp, plan.map_transient))
@@ -227,8 +248,8 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
                           ("1" if rmap.q[i, j] == 1 else f"{rmap.p[i, j]}/{rmap.q[i, j]}")
                           for i in range(rmap.label.shape[0]) for j in range(rmap.label.shape[1])})
 
-    text = _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_seconds, hyp, counts,
-                   kinds_found, time.time() - t_start, ang)
+    text = _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt, rmap, map_seconds, hyp,
+                   counts, kinds_found, time.time() - t_start, ang)
     path = out / "REPRODUCTION.md"
     path.write_text(text)
     return path
@@ -302,7 +323,7 @@ def _findings(tables, chosen_rd, rmap, ang) -> list[str]:
     return out
 
 
-def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_seconds, hyp, counts,
+def _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt, rmap, map_seconds, hyp, counts,
             kinds_found, seconds, ang) -> str:
     L = []
     w = L.append
@@ -317,7 +338,7 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
       "one bin, and a closed return map of maxima). No tolerance was changed to make a case pass.\n")
     w("Each case is run from t′ = 0 with the forcing switched on at once (as in the paper), "
       f"{plan.transient:g} time units are discarded and the next {plan.window:g} analysed, sampled every 0.02; "
-      "RK4, dt = 0.001, b′ = 1. The locking is read on the radius of the outer layer's first mass "
+      f"RK4, dt = {plan.case_dt:g} (see 'Step sizes' below), b′ = 1. The locking is read on the radius of the outer layer's first mass "
       "(mass 26, angle 0). Symmetry is the paper's quadrant count over the window with masses within "
       "0.05 rad of an axis counted half on each side (`drop_env.analysis.shapes`; `asym k` gives the largest "
       "|count − N/4| seen); `inv n-lobe` means an inverted pair of outer-layer shapes "
@@ -349,9 +370,13 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
           "added to the study after the regime map showed where the sub-harmonic band lies. Its agreement "
           f"({ok}/{len(chosen)}) is a hypothesis the data suggest, not a reproduction; the default Scene() is "
           "unchanged (triangulated, axial, lattice start), and only the figures below use this reading of f′.\n")
-    w("## Step size of the map\n")
-    w("The paper's dt = 0.001 is used for every case above. For the map a larger step is used only where it "
-      "was measured to change no class:\n")
+    w("## Step sizes\n")
+    w(f"The cases run at dt = {plan.case_dt:g}, not the paper's 0.001: `benchmarks/work_precision.py` "
+      "(docs/PERFORMANCE.md) finds every class, lobe count and spectrum peak of the eight cases unchanged at "
+      "every RK4 step up to 0.05 and recommends 0.02 for derived results. Checked here again:\n")
+    for line in case_lines:
+        w(f"- {line}")
+    w("\nFor the map a step larger than the paper's is used only where it was measured to change no class:\n")
     for line in dt_lines:
         w(f"- {line}")
     w(f"\nThe map uses dt = {map_dt:g}.\n")
@@ -367,7 +392,7 @@ def _report(plan, quick, tables, chosen_rd, chosen, dt_lines, map_dt, rmap, map_
     w("## The rescaled-frequency hypothesis\n")
     w("If the paper's f′ were an angular frequency (or its time unit differed by 2π), its points would sit "
       "at f′/(2π); the issue's quick check saw f_n = f_p/2 near f′ ≈ 0.4 ≈ 2 · 1.38/(2π). The readings "
-      "'f′ angular', 'f′/π' and 'f′/2' run the cases there at dt = 0.001 with the study's transient; the map "
+      f"'f′ angular', 'f′/π' and 'f′/2' run the cases there at dt = {plan.case_dt:g} with the study's transient; the map "
       f"(shorter transient, {rmap.sweep.transient:g}, so slowly settling points still ring there), read at the "
       "nearest grid point:\n")
     w("\n".join(hyp))
