@@ -52,6 +52,7 @@ def _error(integrator, dt, start, reference):
     # Dormand and Prince tuned the 5th-order solution's error constants small: over the
     # steps that can be measured here it converges at ~5.8 (see the upper bound below).
     ("dopri5", 5, (0.05, 0.04, 0.025, 0.02)),
+    ("dop853", 8, (0.1, 0.0625, 0.05)),
 ])
 def test_global_error_falls_with_the_classical_order(integrator, order, dts, start, reference, measured):
     # A method of order p has global error C h^p at a fixed time.

@@ -160,7 +160,7 @@ def test_a_tolerance_below_rounding_warns():
 
 
 @pytest.mark.parametrize("integrator, n, evals", [("rk4", 50, 200), ("rk6", 50, 350), ("dopri5", 50, 301),
-                                                  ("bs32", 50, 151)])
+                                                  ("bs32", 50, 151), ("dop853", 50, 601)])
 def test_evaluations_are_counted_as_spent(integrator, n, evals):
     # Stages per step, less one for FSAL methods after the first step of a call.
     k = build_kernel(Scene(integrator=integrator))

@@ -143,6 +143,22 @@ _RK6_A = _lower([
 ])
 _RK6_B = np.array([11 / 120, 0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120])
 
+def _dop853():
+    """The 8th-order method of Dormand and Prince's DOP853 (Hairer, Nørsett and Wanner,
+    Solving ODEs I, II.10) used at a fixed step: its 12 stages and, as a 13th, the FSAL
+    stage at the new state. The coefficients are read from scipy (``RK853``'s table),
+    which this package depends on anyway; DOP853's own error estimate combines two
+    embedded solutions and is not offered for adaptive stepping here."""
+    from scipy.integrate._ivp import dop853_coefficients as dp
+
+    s = dp.N_STAGES
+    a = np.zeros((s + 1, s + 1))
+    a[:s, :s] = dp.A[:s, :s]
+    a[s, :s] = dp.B
+    c = np.append(dp.C[:s], 1.0)
+    return _t("dop853", 8, c, a, np.append(dp.B, 0.0), fsal=True)
+
+
 TABLEAUS = {
     t.name: t
     for t in (
@@ -159,6 +175,7 @@ TABLEAUS = {
         _t("rk6", 6, _RK6_A.sum(axis=1), _RK6_A, _RK6_B),
         _t("bs32", 3, _BS_A.sum(axis=1), _BS_A, _BS_B, b_err=_BS_B - _BS_BHAT, err_order=2, fsal=True),
         _t("dopri5", 5, _DP_A.sum(axis=1), _DP_A, _DP_B, b_err=_DP_B - _DP_BHAT, err_order=4, fsal=True),
+        _dop853(),
         # Velocity Verlet (kick, drift, kick): symplectic and of order 2 for x'' = a(x, t),
         # one force evaluation per step. V_2 = v + h/2 A_1, X_2 = x + h V_2,
         # v_new = V_2 + h/2 A_2; X_2 is the new position, so A_2 starts the next step.
