@@ -325,6 +325,22 @@ def _store(rec, RQ, RE, RP, m, col, cur, l, energy, phase):
         RP[m, col] = phase
 
 
+@njit(inline="always", **_jit)
+def _lane_buffers(L, E):
+    """Per-member scratch of a chunk: kinetic energy, forcing amplitude term, spring
+    forces (4, E) of a single member, smallest stretch, potential energy, stage phase,
+    last good energy."""
+    return (np.empty(L), np.empty(L), np.empty((4, E)), np.empty(L), np.empty(L), np.empty(L),
+            np.zeros(L))
+
+
+@njit(inline="always", **_jit)
+def _lanes(phase, amp, omega, status, b0, L):
+    """The chunk's own copies of its members' phase, a′ and ω, and which are running."""
+    return (phase[b0:b0 + L].copy(), amp[b0:b0 + L].copy(), omega[b0:b0 + L].copy(),
+            status[b0:b0 + L] == OK)
+
+
 @njit(**_jit)
 def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
     """n substeps of the fixed step h for members b0..b0+L-1."""
@@ -347,18 +363,9 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
     flat_prev = prev.reshape(size)
     flat_stages = stages.reshape((S, size))
     flat_acc = acc.reshape((S, size // 2))
-    kin = np.empty(L)
-    scratch = np.empty(L)
-    springs = np.empty((4, ei.shape[0]))
-    min_lam = np.empty(L)
-    pot = np.empty(L)
-    sph = np.empty(L)
-    ph = phase[b0:b0 + L].copy()
+    kin, scratch, springs, min_lam, pot, sph, last_e = _lane_buffers(L, ei.shape[0])
+    ph, lane_amp, lane_omega, alive = _lanes(phase, amp, omega, status, b0, L)
     prev_ph = ph.copy()
-    last_e = np.zeros(L)
-    lane_amp = amp[b0:b0 + L].copy()
-    lane_omega = omega[b0:b0 + L].copy()
-    alive = status[b0:b0 + L] == OK
     n_alive = alive.sum()
 
     for s in range(n_steps + 1):
@@ -535,14 +542,9 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     flat_trial = trial.reshape(size)
     flat_stages = stages.reshape((S, size))
     flat_acc = acc.reshape((S, size // 2))
-    kin = np.empty(L)
-    scratch = np.empty(L)
-    springs = np.empty((4, ei.shape[0]))
-    min_lam = np.empty(L)
-    pot = np.empty(L)
-    sph = np.empty(L)
+    kin, scratch, springs, min_lam, pot, sph, last_e = _lane_buffers(L, ei.shape[0])
+    ph, lane_amp, lane_omega, alive = _lanes(phase, amp, omega, status, b0, L)
     errsum = np.empty(L)
-    ph = phase[b0:b0 + L].copy()
     kept_ph = ph.copy()
     h = step_size[b0:b0 + L].copy()
     hi = np.zeros(L)
@@ -552,10 +554,6 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     take = np.zeros(L, np.bool_)  # this pass: the trial state is accepted
     back = np.zeros(L, np.bool_)  # this pass: the member stops at its kept state
     landed = np.zeros(L, np.bool_)  # this pass: an interval is complete
-    last_e = np.zeros(L)
-    lane_amp = amp[b0:b0 + L].copy()
-    lane_omega = omega[b0:b0 + L].copy()
-    alive = status[b0:b0 + L] == OK
     h_min = MIN_STEP_FRACTION * dt
 
     for l in range(L):
