@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from drop_env import Network, NetworkSpec, relax
-from drop_env.physics.forces import accelerations
+from drop_env.physics.reference import dop853_solution
 
 _MEASURED: dict[str, str] = {}
 
@@ -85,29 +84,9 @@ def c8_symmetric_displacement(net: Network, scale: float, rng) -> np.ndarray:
 def reference_solution(kernel, x0: np.ndarray, v0: np.ndarray, a: float, f: float, t_end: float,
                        rtol: float = 1e-12, atol: float = 1e-12):
     """Positions and velocities (N, 2) at t_end of the scene's ODE solved by scipy's DOP853
-    (adaptive, 8th order) with tight tolerances; the forcing phase is 2π f t. The
-    right-hand side is drop_env.physics.forces.accelerations, the reference force law."""
-    net, sc = kernel.network, kernel.scene
-    free = ~net.fixed
-    n_free = int(free.sum())
-
-    def rhs(t, y):
-        x = np.zeros((1, net.n_masses, 2))
-        v = np.zeros_like(x)
-        x[0, free] = y[: 2 * n_free].reshape(-1, 2)
-        v[0, free] = y[2 * n_free:].reshape(-1, 2)
-        acc = accelerations(x, v, np.array([2 * np.pi * f * t]), np.array([a]), net.edges,
-                            net.rest_lengths, net.fixed, sc.damping, sc.b, sc.forcing)
-        return np.concatenate([y[2 * n_free:], acc[0, free].ravel()])
-
-    y0 = np.concatenate([x0[free].ravel(), v0[free].ravel()])
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=rtol, atol=atol)
-    assert sol.success, sol.message
-    x = np.array(x0, dtype=float)
-    v = np.zeros_like(x)
-    x[free] = sol.y[: 2 * n_free, -1].reshape(-1, 2)
-    v[free] = sol.y[2 * n_free:, -1].reshape(-1, 2)
-    return x, v
+    with tight tolerances (:func:`drop_env.physics.reference.dop853_solution`)."""
+    xs, vs = dop853_solution(kernel, x0, v0, a, f, [t_end], rtol=rtol, atol=atol)
+    return xs[0], vs[0]
 
 
 def loglog_slope(h, err) -> float:
