@@ -118,17 +118,24 @@ def _rank(results: list[CaseResult]) -> tuple[int, int]:
     return _score(results)
 
 
-def _case_dt_check(reading: Reading) -> list[str]:
-    """The base reading's cases at the paper's dt = 0.001 against the study's step: the
-    verdicts each reads, case by case."""
-    fine = run_cases(replace(reading.scene, dt=PAPER_DT), PAPER_CASES, reading.run, keep_series=False)
-    coarse = run_cases(reading.scene, PAPER_CASES, reading.run, keep_series=False)
-    same = [_cell(x) == _cell(y) and x.lobes == y.lobes for x, y in zip(fine, coarse)]
-    lines = [f"base reading, dt = {reading.scene.dt:g} against dt = {PAPER_DT:g}: {sum(same)}/{len(same)} cases "
-             "read the same class, symmetry, inverted pair and dominant lobe count"]
-    lines += [f"{x.case.figure}: {_cell(x)} at dt = {PAPER_DT:g}, {_cell(y)} at dt = {reading.scene.dt:g}"
-              for x, y, ok in zip(fine, coarse, same) if not ok]
-    return lines
+def _verdict(r: CaseResult) -> tuple:
+    """What a user reads off a case: class, symmetry, inverted pair, dominant lobes."""
+    return _cell(r), r.lobes
+
+
+def _run_reading(rd: Reading) -> tuple[Reading, list[CaseResult], str]:
+    """The reading's cases at the study's step and at the paper's dt = 0.001; the study's
+    step is kept only where it reads every case the same, else the reading runs at
+    0.001. Returns the reading as run, its results and a line for the report."""
+    coarse = run_cases(rd.scene, PAPER_CASES, rd.run, keep_series=False)
+    fine = run_cases(replace(rd.scene, dt=PAPER_DT), PAPER_CASES, rd.run, keep_series=False)
+    differ = [f"{x.case.figure}: {_cell(x)} at {PAPER_DT:g}, {_cell(y)} at {rd.scene.dt:g}"
+              for x, y in zip(fine, coarse) if _verdict(x) != _verdict(y)]
+    if not differ:
+        return rd, coarse, f"{rd.name}: 8/8 cases read the same at dt = {rd.scene.dt:g}; run at {rd.scene.dt:g}"
+    line = (f"{rd.name}: {len(PAPER_CASES) - len(differ)}/{len(PAPER_CASES)} the same, so run at "
+            f"dt = {PAPER_DT:g} (" + "; ".join(differ) + ")")
+    return replace(rd, scene=replace(rd.scene, dt=PAPER_DT)), fine, line
 
 
 def _dt_check(scene: Scene, plan: Plan, progress: bool) -> tuple[float, list[str]]:
@@ -175,12 +182,13 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     figdir.mkdir(parents=True, exist_ok=True)
     cache = Path(cache) if cache is not None else out / ".cache"
 
-    # 1. every reading on the paper's cases
-    tables = []
+    # 1. every reading on the paper's cases, at the study's step where it reads them as
+    # the paper's dt does (verdicts only: the figures rerun the chosen reading with series)
+    tables, case_lines = [], []
     for rd in readings(plan):
         t0 = time.time()
-        # verdicts only: the figures rerun the chosen reading with its series
-        res = run_cases(rd.scene, PAPER_CASES, rd.run, keep_series=False)
+        rd, res, line = _run_reading(rd)
+        case_lines.append(line)
         tables.append((rd, res, time.time() - t0))
         if progress:
             print(f"reading {rd.name}: {_score(res)[0]}/{len(res)} agree ({time.time() - t0:.0f} s)", flush=True)
@@ -191,8 +199,7 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     chosen = run_cases(chosen_rd.scene, PAPER_CASES, chosen_rd.run)
     by_name = {r.case.name: r for r in chosen}
 
-    # 3. step size of the cases and of the map, measured, then the map
-    case_lines = _case_dt_check(tables[0][0])
+    # 3. step size of the map, measured, then the map
     map_dt, dt_lines = _dt_check(chosen_rd.scene, plan, progress)
     sweep = Sweep(a=plan.map_a, f=plan.map_f, transient=plan.map_transient, window=plan.map_window,
                   perturbation=chosen_rd.run.perturbation, ramp=min(chosen_rd.run.ramp, plan.map_transient))
@@ -218,12 +225,13 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     F.figure_xy([by_name["fig7-a3.2"], by_name["fig3-a2.2"]], figdir / "fig7_xy_outer_mass.png",
                 f"Paper Fig. 7 ({tag}): y′ against x′ of outer mass {by_name['fig7-a3.2'].mass + 1}")
     F.animation_gif(by_name["fig2-a4.8"], figdir / "network_a4.8_f1.38.gif")
-    angular = next(rd for rd in readings(plan) if rd.name == "f′ angular")
+    as_run = {rd.name: rd for rd, _, _ in tables}
+    angular = as_run["f′ angular"]
     ang = run_cases(angular.scene, [case("fig2-a4.8"), case("fig2-a3.6")], angular.run)
     F.figure_radii_spectra_polygons(ang, figdir / "fig2_angular_reading.png",
                                     "Paper Fig. 2 points under the reading 'f′ angular' (f = f′/2π)")
     F.animation_gif(ang[0], figdir / "network_a4.8_f1.38_angular.gif", periods=2.0)
-    half = next(rd for rd in readings(plan) if rd.name == "f′/2")
+    half = as_run["f′/2"]
     halves = run_cases(half.scene, [case("fig2-a4.8"), case("fig2-a3.6")], half.run)
     F.figure_radii_spectra_polygons(halves, figdir / "fig2_half_frequency_reading.png",
                                     "Paper Fig. 2 points under the reading 'f′/2' (f = f′/2)")
@@ -338,7 +346,7 @@ def _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt
       "one bin, and a closed return map of maxima). No tolerance was changed to make a case pass.\n")
     w("Each case is run from t′ = 0 with the forcing switched on at once (as in the paper), "
       f"{plan.transient:g} time units are discarded and the next {plan.window:g} analysed, sampled every 0.02; "
-      f"RK4, dt = {plan.case_dt:g} (see 'Step sizes' below), b′ = 1. The locking is read on the radius of the outer layer's first mass "
+      f"RK4, dt = {plan.case_dt:g} or the paper's 0.001 (see 'Step sizes' below), b′ = 1. The locking is read on the radius of the outer layer's first mass "
       "(mass 26, angle 0). Symmetry is the paper's quadrant count over the window with masses within "
       "0.05 rad of an axis counted half on each side (`drop_env.analysis.shapes`; `asym k` gives the largest "
       "|count − N/4| seen); `inv n-lobe` means an inverted pair of outer-layer shapes "
@@ -371,9 +379,11 @@ def _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt
           f"({ok}/{len(chosen)}) is a hypothesis the data suggest, not a reproduction; the default Scene() is "
           "unchanged (triangulated, axial, lattice start), and only the figures below use this reading of f′.\n")
     w("## Step sizes\n")
-    w(f"The cases run at dt = {plan.case_dt:g}, not the paper's 0.001: `benchmarks/work_precision.py` "
-      "(docs/PERFORMANCE.md) finds every class, lobe count and spectrum peak of the eight cases unchanged at "
-      "every RK4 step up to 0.05 and recommends 0.02 for derived results. Checked here again:\n")
+    w(f"The cases run at dt = {plan.case_dt:g} where that reads them as the paper's 0.001 does: "
+      "`benchmarks/work_precision.py` (docs/PERFORMANCE.md) finds every class, lobe count and spectrum peak "
+      "of the eight cases unchanged at every RK4 step up to 0.05 in the base reading and recommends 0.02 for "
+      "derived results. Every reading is checked here, case by case (class, symmetry, inverted pair, lobes), "
+      "and runs at 0.001 where any verdict differs:\n")
     for line in case_lines:
         w(f"- {line}")
     w("\nFor the map a step larger than the paper's is used only where it was measured to change no class:\n")
@@ -392,7 +402,7 @@ def _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt
     w("## The rescaled-frequency hypothesis\n")
     w("If the paper's f′ were an angular frequency (or its time unit differed by 2π), its points would sit "
       "at f′/(2π); the issue's quick check saw f_n = f_p/2 near f′ ≈ 0.4 ≈ 2 · 1.38/(2π). The readings "
-      f"'f′ angular', 'f′/π' and 'f′/2' run the cases there at dt = {plan.case_dt:g} with the study's transient; the map "
+      "'f′ angular', 'f′/π' and 'f′/2' run the cases there (at the steps under 'Step sizes') with the study's transient; the map "
       f"(shorter transient, {rmap.sweep.transient:g}, so slowly settling points still ring there), read at the "
       "nearest grid point:\n")
     w("\n".join(hyp))
