@@ -144,12 +144,14 @@ FIXED_STEPS = {
     "rk4": (10, 20, 50, 100, 200, 500, 1000, 2000, 4000),
     "rk38": (50, 100, 200, 500, 1000, 2000),
     "rk6": (10, 20, 25, 40, 50, 80, 100, 110, 125, 160, 200, 250, 320, 400),
+    "dop853": (10, 16, 20, 25, 32, 40, 50, 64, 80, 100, 125, 160, 200),
     "dopri5": (10, 20, 25, 50, 100, 125, 160, 200, 250, 320, 400, 500),
     "verlet": (200, 500, 1000, 2000, 5000, 10000),
 }
 QUICK_STEPS = {
     "euler": (1000, 10000), "midpoint": (500, 5000), "heun": (500, 5000), "rk3": (200, 2000),
     "bs32": (200, 2000), "rk4": (100, 200, 1000), "rk38": (100, 1000), "rk6": (50, 100, 110, 200),
+    "dop853": (25, 40, 64),
     "dopri5": (50, 100, 200, 250), "verlet": (500, 5000),
 }
 RTOLS = {"dopri5": (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10, 3e-11, 1e-11, 3e-12, 1e-12),
@@ -329,12 +331,14 @@ def long_candidates(quick: bool, sample_every: float, extra: list[Setting]) -> l
     cheaper = [Setting("rk4", 2e-3), Setting("rk4", 5e-3), Setting("rk4", 1e-2), Setting("rk4", 2e-2),
                Setting("rk4", 5e-2), Setting("rk4", 0.1),
                Setting("rk6", 1e-2), Setting("rk6", 2e-2), Setting("rk6", 4e-2), Setting("rk6", 5e-2), Setting("rk6", 0.1),
+               Setting("dop853", 2e-2), Setting("dop853", 4e-2), Setting("dop853", 5e-2), Setting("dop853", 0.1),
                Setting("dopri5", 1e-2), Setting("dopri5", 2e-2), Setting("dopri5", 4e-2), Setting("dopri5", 5e-2),
                Setting("dopri5", 0.1),
                Setting("dopri5", iv, True, 1e-8), Setting("dopri5", iv, True, 1e-6), Setting("dopri5", iv, True, 1e-4),
                Setting("bs32", iv, True, 1e-5)]
     if quick:
-        finer, cheaper = finer[:1], [Setting("rk4", 5e-3), Setting("rk6", 2e-2), Setting("dopri5", iv, True, 1e-6)]
+        finer, cheaper = finer[:1], [Setting("rk4", 5e-3), Setting("rk6", 2e-2), Setting("dop853", 4e-2),
+                                     Setting("dopri5", iv, True, 1e-6)]
     cand = [("paper", Setting(*PAPER))] + finer + [("cheaper", s) for s in cheaper]
     for s in extra:
         if all(s != c for _, c in cand):
@@ -485,8 +489,9 @@ def plot(points, cases, ref_err, path):
     # A tableau keeps its colour and marker; its adaptive curves are dashed (interval 0.1)
     # or dotted (0.01) with open markers.
     tableaus = list(dict.fromkeys(p.setting.integrator for p in points))
-    colour = {t: plt.get_cmap("tab10")(i % 10) for i, t in enumerate(tableaus)}
-    mark = {t: "os^vDPXhp<"[i % 10] for i, t in enumerate(tableaus)}
+    palette = [plt.get_cmap("tab10")(i) for i in range(10)] + ["k"]
+    colour = {t: palette[i % len(palette)] for i, t in enumerate(tableaus)}
+    mark = {t: "os^vDPXhp<>"[i % 11] for i, t in enumerate(tableaus)}
     style = {}
     for fam in fams:
         s0 = next(p.setting for p in points if p.setting.family == fam)
