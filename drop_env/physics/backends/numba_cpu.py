@@ -27,7 +27,6 @@ from ..kernel import Kernel
 from ..stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
 from ..step_control import step_factor
 
-CHUNK = 32
 TWO_PI = 2.0 * math.pi
 # The "law" of an undamped run with a partitioned tableau (velocity Verlet): the forces of
 # law 0, and the partitioned combinations compiled in. A runtime branch between the two
@@ -745,14 +744,36 @@ def _pool(workers: int) -> ThreadPoolExecutor:
     return _POOLS[workers]
 
 
+# A chunk's state, stages and accelerations should stay in one core's L2 cache (2 MiB on
+# the machine benchmarks/bench_scaling.py measured): past it, chunks of 32 members cost up
+# to 46 % more per spring than chunks of 16 or 8 (docs/PERFORMANCE.md, Scaling).
+L2_BYTES = 2 * 2**20
+
+
+def default_chunk(n_masses: int, stages: int) -> int:
+    """The widest of 32, 16 and 8 members whose working set fits the cache budget; the
+    budget doubles as the chunk halves, as measured (32 members up to N ≈ 290 masses for
+    RK4, 16 up to N ≈ 1,200, then 8: narrower chunks spread each vector loop's set-up
+    over fewer members)."""
+    per_member = 8 * n_masses * (4 * (stages + 1) + 2 * stages)
+    for chunk, budget in ((32, L2_BYTES), (16, 2 * L2_BYTES)):
+        if per_member * chunk <= budget:
+            return chunk
+    return 8
+
+
 def _chunk_size(batch: int, threads: int, cap: int) -> int:
-    """Members per chunk: every thread busy, but no chunk wider than ``cap``."""
-    return max(1, min(cap, -(-batch // threads)))
+    """Members per chunk: every thread busy, but no chunk wider than ``cap``. A thread
+    with fewer than 4 members runs them one by one: the single-member path (loops over
+    springs) beats vector loops over 2 or 3 members."""
+    share = -(-batch // threads)
+    return 1 if share < 4 else min(cap, share)
 
 
 class NumbaKernel(Kernel):
-    """Parallel over chunks of at most ``chunk`` members on ``threads`` threads (default:
-    every core numba sees, ``numba.get_num_threads()`` at each call).
+    """Parallel over chunks of at most ``chunk`` members (default: sized to the cache,
+    :func:`default_chunk`) on ``threads`` threads (default: every core numba sees,
+    ``numba.get_num_threads()`` at each call).
 
     The threads are Python threads running nogil numba code on disjoint chunks; numba's
     prange would not keep the damping law a compile-time constant (``literally``).
@@ -760,10 +781,12 @@ class NumbaKernel(Kernel):
 
     backend = "numba"
 
-    def __init__(self, scene, chunk: int = CHUNK, threads: int | None = None):
+    def __init__(self, scene, chunk: int | None = None, threads: int | None = None):
         super().__init__(scene)
+        if chunk is None:
+            chunk = default_chunk(self.network.n_masses, self.tableau.stages)
         if not (isinstance(chunk, int) and chunk >= 1):
-            raise ValueError(f"chunk={chunk!r} must be an integer >= 1")
+            raise ValueError(f"chunk={chunk!r} must be an integer >= 1 or None (sized to the cache)")
         if threads is not None and not (isinstance(threads, int) and threads >= 1):
             raise ValueError(f"threads={threads!r} must be an integer >= 1 or None (all cores)")
         self.chunk = chunk
