@@ -45,7 +45,6 @@ from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
-from scipy.integrate import solve_ivp
 from tqdm import tqdm
 
 from drop_env import Scene, build_kernel
@@ -53,7 +52,7 @@ from drop_env.analysis.case_runs import CaseRun, run_cases
 from drop_env.analysis.paper_cases import PAPER_CASES
 from drop_env.analysis.spectra import dominant_frequency
 from drop_env.analysis.switch_on import settle
-from drop_env.physics.forces import accelerations
+from drop_env.physics.reference import dop853_solution
 
 REF_RTOL = 1e-13
 FLOOR_RTOL = 2.5e-14  # scipy clips rtol at 100 eps = 2.2e-14
@@ -178,28 +177,11 @@ def valid_on(setting: Setting, case: Case) -> bool:
 def reference(kernel, state, a: float, f: float, checkpoints, rtol: float) -> np.ndarray:
     """(len(checkpoints), 4 n_free) positions and velocities of the free masses by DOP853
     at rtol = atol = ``rtol``, restarted at every checkpoint; the forcing phase is 2π f t."""
-    net, sc = kernel.network, kernel.scene
-    free = ~net.fixed
-    n_free = int(free.sum())
-
-    def rhs(t, y):
-        x = np.zeros((1, net.n_masses, 2))
-        v = np.zeros_like(x)
-        x[0, free] = y[: 2 * n_free].reshape(-1, 2)
-        v[0, free] = y[2 * n_free:].reshape(-1, 2)
-        acc = accelerations(x, v, np.array([2 * np.pi * f * t]), np.array([a]), net.edges,
-                            net.rest_lengths, net.fixed, sc.damping, sc.b, sc.forcing)
-        return np.concatenate([y[2 * n_free:], acc[0, free].ravel()])
-
-    y = np.concatenate([state.positions[0, free].ravel(), state.velocities[0, free].ravel()])
-    out, t = [], 0.0
-    for te in checkpoints:
-        sol = solve_ivp(rhs, (t, te), y, method="DOP853", rtol=rtol, atol=rtol)
-        if not sol.success:
-            raise RuntimeError(f"reference failed at t = {t}: {sol.message}")
-        y, t = sol.y[:, -1], te
-        out.append(y.copy())
-    return np.array(out)
+    xs, vs = dop853_solution(kernel, state.positions[0], state.velocities[0], a, f, checkpoints,
+                             rtol=rtol, atol=rtol)
+    free = ~kernel.network.fixed
+    n = len(checkpoints)
+    return np.concatenate([xs[:, free].reshape(n, -1), vs[:, free].reshape(n, -1)], axis=1)
 
 
 # ----------------------------------------------------------------------------- short horizon
