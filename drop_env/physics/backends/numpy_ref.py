@@ -120,29 +120,29 @@ class NumpyKernel(Kernel):
             xn, vn, phn, (ex, ev), stage_acc = rk_step(self._accel(a[idx]), xi, vi, ph[idx], omega[idx], hi, tab, a0)
             st.rhs_evals[idx] += tab.stages - (a0 is not None)
             err = error_norm(ex, ev, xi, vi, xn, vn, sc.rtol, sc.atol)
-            acc = err <= 1.0
+            accepted = err <= 1.0
             factor = step_factor(err, exponent)
             # After a rejection never grow; after a comfortable landing keep the step the
             # control had before the interval's end clipped it.
-            h_new = hi * np.where(acc, factor, np.minimum(factor, 1.0))
-            h[idx] = np.where(acc & lands & (factor >= 1.0), np.maximum(h[idx], h_new), h_new)
+            h_new = hi * np.where(accepted, factor, np.minimum(factor, 1.0))
+            h[idx] = np.where(accepted & lands & (factor >= 1.0), np.maximum(h[idx], h_new), h_new)
             # The current state's accelerations are known for the next try either way:
             # stage 1's after a rejection, the last stage's (FSAL) after an acceptance.
-            acc0[idx] = np.where(acc[:, None, None], stage_acc[-1], stage_acc[0]) if tab.fsal else acc0[idx]
+            acc0[idx] = np.where(accepted[:, None, None], stage_acc[-1], stage_acc[0]) if tab.fsal else acc0[idx]
             have_acc0[idx] = tab.fsal
-            too_small = idx[~acc & (h[idx] < MIN_STEP_FRACTION * dt)]
+            too_small = idx[~accepted & (h[idx] < MIN_STEP_FRACTION * dt)]
             stop(too_small, STEP_SIZE)
 
-            go = idx[acc]
-            x[go], v[go], ph[go] = xn[acc], vn[acc], phn[acc]
+            go = idx[accepted]
+            x[go], v[go], ph[go] = xn[accepted], vn[accepted], phn[accepted]
             # Checked on the whole batch: numpy's sums then never depend on which members
             # happen to step together, and a cut run repeats its energies bit for bit.
             code, energy = (c[go] for c in self._check(x, v, st.energy_ref))
             stop(go[code != OK], code[code != OK])
             ok = go[code == OK]
             last_energy[ok] = energy[code == OK]
-            landed = ok[lands[acc][code == OK]]
-            tau[ok] += hi[acc][code == OK]
+            landed = ok[lands[accepted][code == OK]]
+            tau[ok] += hi[accepted][code == OK]
             tau[landed] = 0.0
             done[landed] += 1
             st.step[landed] += 1
