@@ -28,7 +28,7 @@ import platform
 import signal
 import sys
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from agents.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs

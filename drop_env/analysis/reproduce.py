@@ -16,7 +16,7 @@ import numpy as np
 from ..network.spec import NetworkSpec
 from ..scene import Scene
 from .case_runs import CaseResult, CaseRun, run_cases
-from .locking import KINDS, LABEL_NAMES
+from .locking import LABEL_NAMES
 from .paper_cases import PAPER_CASES, case
 from .regime_map import RegimeMap, Sweep, plot_regime_map, sweep_regimes
 
@@ -152,7 +152,7 @@ def _dt_check(scene: Scene, plan: Plan, progress: bool) -> tuple[float, list[str
         other = sweep_regimes(replace(scene, dt=dt), sweep, progress=progress, desc=f"dt check, dt={dt:g}")
         same = other.kind == ref.kind
         lines.append(f"dt = {dt:g}: {int(same.sum())}/{same.size} points in the same class as at dt = 0.001"
-                     + ("" if same.all() else f" (differ at a′, f′ = " + ", ".join(
+                     + ("" if same.all() else " (differ at a′, f′ = " + ", ".join(
                          f"({sweep.a_values[i]:.2f}, {sweep.f_values[j]:.2f})" for i, j in zip(*np.nonzero(~same))) + ")"))
         if same.all() and chosen == scene.dt:
             chosen = dt
@@ -321,7 +321,7 @@ def _findings(tables, chosen_rd, rmap, ang) -> list[str]:
                f"f ≈ 0.7 ≈ 1.38/2, which suggested this reading; at the paper's points it gives {_classes(hr)} "
                f"(agreeing with the paper in {_score(hr)[0]}/{len(hr)}); see the table and "
                "fig2_half_frequency_reading.png.")
-    out.append(f"- **Regime map.** The map of the default scene (below) shows the classes "
+    out.append("- **Regime map.** The map of the default scene (below) shows the classes "
                + ", ".join(f"`{k}`" for k in sorted(set(rmap.kinds.ravel()))) +
                "; read the hypothesis table below for the paper's points at f′, f′/(2π), f′/π and f′/2.")
     inv = [r.inverted.lobes for r in base if r.inverted is not None and r.inverted.found]
