@@ -83,6 +83,8 @@ class EnvConfig:
     rule: str = "triangulated"
     layers: tuple[int, ...] = (1, 8, 16, 24)
     edges: tuple[tuple[int, int], ...] | None = None
+    # Written out rather than taken from Scene's defaults: the v0 envs' dynamics stay
+    # fixed even if a Scene default changes.
     damping: str = "axial"
     b: float = 1.0
     integrator: str = "rk4"
