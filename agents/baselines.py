@@ -106,7 +106,7 @@ def grid_search_constant(env_id: str, env_kwargs: dict | None = None, na: int = 
     """Hold each of na × nf actions spanning the action box for one episode, all cells as
     members of one vector env seeded ``seed`` (training seeds: the evaluation seeds stay
     unseen), and return the cell of the highest return."""
-    from .evaluate import run_episodes
+    from .rollouts import run_episodes
 
     if not (isinstance(na, int) and isinstance(nf, int) and na >= 1 and nf >= 1):
         raise ValueError(f"grid na={na!r}, nf={nf!r} must be integers >= 1")

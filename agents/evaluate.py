@@ -19,58 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import dataclass
 
 import numpy as np
 
-from .env_factory import DEFAULT_ENV, UserError, make_eval_env, parse_env_kwargs
+from .env_factory import DEFAULT_ENV, UserError, parse_env_kwargs
+from .rollouts import Episodes, run_episodes  # noqa: F401  (part of this module's API)
 
 EVAL_SEED = 1_000_000
-
-
-@dataclass(frozen=True)
-class Episodes:
-    """One batch of episodes: per member its return, length, mean task reward per step and
-    whether it ended in a blow-up."""
-
-    returns: np.ndarray
-    lengths: np.ndarray
-    task_per_step: np.ndarray
-    blew_up: np.ndarray
-
-
-def run_episodes(env_id: str, policy, n: int, seed: int, env_kwargs: dict | None = None,
-                 progress: bool = False) -> Episodes:
-    """Run ``n`` episodes of ``env_id`` at once, member i seeded ``seed + i``, the policy
-    acting on all; the steps after a member's episode ended are not counted."""
-    env = make_eval_env(env_id, n, env_kwargs or {})
-    try:
-        obs, info = env.reset(seed=seed)
-        policy.start(n, env)
-        running = np.ones(n, bool)
-        ret, length, task = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
-        blew_up = np.zeros(n, bool)
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(desc=f"{policy.name} seed {seed}", unit="step", leave=False, file=sys.stderr)
-        while running.any():
-            actions = np.asarray(policy.act(obs, info), dtype=np.float32)
-            obs, reward, terminated, truncated, info = env.step(actions)
-            ret += np.where(running, reward, 0.0)
-            length += running
-            if "reward_task" in info:
-                task += np.where(running, info["reward_task"], 0.0)
-            blew_up |= running & terminated
-            running &= ~(terminated | truncated)
-            if bar is not None:
-                bar.update()
-        if bar is not None:
-            bar.close()
-    finally:
-        env.close()
-    return Episodes(ret, length, task / np.maximum(length, 1), blew_up)
 
 
 def iqm(x) -> float:

@@ -35,7 +35,7 @@ class Scene:
         rtol, atol: the tolerances of that control: the estimated local error of every
             coordinate must stay below atol + rtol·|y|.
         start: ``"lattice"`` (layer k on radius k, pre-stressed) or ``"relaxed"`` (the
-            static equilibrium of :func:`drop_env.network.relax`).
+            static equilibrium of :func:`drop_env.relax`).
         record: what to record every ``record_every`` substeps, from ``RECORDABLE``;
             nothing is computed or stored for what is not named.
         record_every: substeps between recorded samples.

@@ -13,8 +13,8 @@ import pytest
 import torch
 
 from drop_env import Scene, build_kernel
-from drop_env.physics import backends
-from drop_env.physics.backends.torch_kernel import TorchKernel, error_norm, step_factor
+from drop_env.kernel import backends
+from drop_env.kernel.backends.torch_kernel import TorchKernel, error_norm, step_factor
 from drop_env.physics.forces import DAMPING_LAWS
 from drop_env.physics.step_control import error_norm as np_error_norm
 from drop_env.physics.step_control import step_factor as np_step_factor

@@ -1,7 +1,7 @@
 """Analyses of network runs: observables, spectra, locking ratios, shape classes, maps."""
 from .case_runs import CaseResult, CaseRun, run_cases
 from .locking import KINDS, Locking, LockingParams, classify_locking
-from .observables import PolygonModes, angles, layer_mean_radius, polygon_modes, radii, tangential_displacement
+from ..observables import PolygonModes, angles, layer_mean_radius, polygon_modes, radii, tangential_displacement
 from .paper_cases import PAPER_CASES, PaperCase
 from .regime_map import RegimeMap, Sweep, plot_regime_map, sweep_regimes
 from .return_map import ReturnMap, return_map, successive_maxima

@@ -6,10 +6,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..physics import build_kernel
+from ..kernel import build_kernel
 from ..scene import Scene
 from .locking import Locking, LockingParams, classify_locking
-from .observables import radii
+from ..observables import radii
 from .paper_cases import PaperCase
 from .regime_map import outer_mass
 from .shapes import InvertedPolygons, Symmetry, inverted_polygons, symmetry_of_run

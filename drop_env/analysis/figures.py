@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .case_runs import CaseResult
-from .observables import radii
+from ..observables import radii
 from .return_map import return_map
 from .spectra import spectrum
 

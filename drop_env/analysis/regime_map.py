@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..physics.kernel import Kernel
-from ..physics import build_kernel
+from ..kernel import Kernel
+from ..kernel import build_kernel
 from ..scene import Scene
 from .locking import KINDS, LABEL_NAMES, LockingParams, classify_locking
-from .observables import polygon_modes, radii
+from ..observables import polygon_modes, radii
 from .shapes import quadrant_imbalance
 from .switch_on import settle
 

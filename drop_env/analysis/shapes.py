@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..network.network import Network
-from .observables import angles, radii
+from ..observables import angles, radii
 
 
 def quadrant_counts(positions, *, axis_tolerance: float = 1e-9, origin_tolerance: float = 1e-9) -> np.ndarray:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..physics.kernel import Kernel
+from ..kernel import Kernel
 from ..physics.state import State
 
 RAMP_STEP = 0.2  # time units per amplitude step: finer steps kick the slow modes less

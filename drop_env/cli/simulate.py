@@ -19,7 +19,7 @@ import numpy as np
 
 from ..network.rules import RULES
 from ..network.spec import NetworkSpec
-from ..physics.backends import BACKENDS
+from ..kernel.backends import BACKENDS
 from ..physics.forces import DAMPING_LAWS
 from ..physics.stability import Stability
 from ..physics.tableaus import TABLEAUS
@@ -170,7 +170,7 @@ def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float 
     A run that blows up keeps the samples before the failure."""
     from tqdm import tqdm
 
-    from ..physics import build_kernel
+    from ..kernel import build_kernel
 
     every = scene.record_every
     n_samples = round(t / (scene.dt * every))

@@ -23,7 +23,7 @@ OBSERVATION = """
     |---|---|
     | L (=3) | mean radius of each ring minus its value at the equilibrium |
     | L (=3) | rate of the mean radius of each ring (mean of r·v / ‖r‖) |
-    | n₂/2 + n₃/2 (=8+12) | polygon-mode amplitudes A_1..A_{n/2} of the two outer rings, deviations from the equilibrium radii (:func:`drop_env.analysis.observables.polygon_modes`) |
+    | n₂/2 + n₃/2 (=8+12) | polygon-mode amplitudes A_1..A_{n/2} of the two outer rings, deviations from the equilibrium radii (:func:`drop_env.observables.polygon_modes`) |
     | 2 | sin φ, cos φ of the forcing phase |
     | 2 | the current a′ and f′ (0, 0 after reset: the forcing is off until the first action) |
 

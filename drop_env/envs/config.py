@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field, fields
 
 from ..network.spec import NetworkSpec
-from ..physics.backends import BACKENDS
+from ..kernel.backends import BACKENDS
 from ..physics.stability import Stability
 from ..scene import Scene
 

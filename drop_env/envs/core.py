@@ -11,8 +11,8 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from ..analysis.observables import polygon_modes, radii
-from ..physics import build_kernel
+from ..observables import polygon_modes, radii
+from ..kernel import build_kernel
 from .config import EnvConfig
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)

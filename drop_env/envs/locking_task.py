@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.observables import radii
+from ..observables import radii
 from ..network.network import Network
 from .strobe import StrobeBuffer
 

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.observables import polygon_modes, radii
+from ..observables import polygon_modes, radii
 from ..network.network import Network
 
 

@@ -1,7 +1,7 @@
-"""Networks: connectivity rules, the Network itself, and its static equilibrium."""
+"""Networks: connectivity rules and the Network itself (its static equilibrium, which needs
+the force law, is :func:`drop_env.relax`)."""
 from .network import Network
-from .relax import Equilibrium, relax
 from .rules import RULES
 from .spec import NetworkSpec
 
-__all__ = ["Network", "NetworkSpec", "RULES", "relax", "Equilibrium"]
+__all__ = ["Network", "NetworkSpec", "RULES"]

@@ -1,17 +1,8 @@
-"""Physics: forces, energy, integrators, blow-up detection and the kernels."""
-from .backends import BACKENDS
-from .kernel import Kernel
+"""Physics: the model's formulas (forces, energy, blow-up limits), the integrators as
+tableaus with their step control, and the State they advance. Nothing here knows of a
+Scene or a kernel; the kernels (:mod:`drop_env.kernel`) are built on it."""
 from .stability import Stability
 from .state import Rollout, State
 from .tableaus import TABLEAUS, ButcherTableau, get_tableau
 
-
-def build_kernel(scene, backend: str = "numba", **options) -> Kernel:
-    """The kernel of ``scene`` on a backend (``"numba"`` default, ``"numpy"`` reference)."""
-    from .backends import kernel_class
-
-    return kernel_class(backend)(scene, **options)
-
-
-__all__ = ["build_kernel", "Kernel", "State", "Rollout", "Stability", "TABLEAUS",
-           "ButcherTableau", "get_tableau", "BACKENDS"]
+__all__ = ["State", "Rollout", "Stability", "TABLEAUS", "ButcherTableau", "get_tableau"]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.observables import radii
+from ..observables import radii
 from ..network.network import Network
 from .network_plot import draw_network
 

@@ -31,10 +31,10 @@ import warnings
 import numpy as np
 import torch
 
-from ..kernel import Kernel
-from ..stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
-from ..step_control import FAC_MAX, FAC_MIN, SAFETY
-from ..tableaus import TWO_PI
+from ..front import Kernel
+from ...physics.stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ...physics.step_control import FAC_MAX, FAC_MIN, SAFETY
+from ...physics.tableaus import TWO_PI
 
 DTYPES = {"float64": torch.float64, "float32": torch.float32}
 COMPILE_MODES = ("auto", "eager", "graph", "compile", "compile+graph")

@@ -1,4 +1,4 @@
-"""The Kernel: a Scene turned into something that advances a batch of networks.
+"""The Kernel front: a Scene turned into something that advances a batch of networks.
 
 Every backend shares this front: validation of input, initial states, and the
 bookkeeping of records. A backend only implements ``_advance``, which moves a State
@@ -13,9 +13,10 @@ import numpy as np
 
 from ..network.network import Network
 from ..scene import Scene
-from .energy import total_energy
-from .state import Rollout, State
-from .tableaus import get_tableau
+from ..physics.energy import total_energy
+from ..physics.state import Rollout, State
+from ..physics.tableaus import get_tableau
+from .relax import relaxed_positions
 
 
 def _as_batch(name: str, value, batch: int, hint: str, low: float | None = 0.0) -> np.ndarray:
@@ -53,8 +54,6 @@ class Kernel:
     @property
     def start_positions(self) -> np.ndarray:
         if self.scene.start == "relaxed":
-            from ..network.relax import relaxed_positions  # relax builds on the physics package
-
             return relaxed_positions(self.scene.network)
         return self.network.positions
 

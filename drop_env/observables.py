@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..network.network import Network
+from .network.network import Network
 
 
 def radii(positions) -> np.ndarray:

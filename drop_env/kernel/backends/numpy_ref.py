@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..energy import total_energy
-from ..forces import accelerations, spring_vectors
-from ..kernel import Kernel
-from ..stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
-from ..step_control import error_norm, step_factor
-from ..tableaus import rk_step
+from ...physics.energy import total_energy
+from ...physics.forces import accelerations, spring_vectors
+from ..front import Kernel
+from ...physics.stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ...physics.step_control import error_norm, step_factor
+from ...physics.tableaus import rk_step
 
 
 class NumpyKernel(Kernel):

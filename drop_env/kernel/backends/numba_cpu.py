@@ -23,9 +23,9 @@ import numpy as np
 from numba import literally, njit
 
 from ...scene import RECORDABLE
-from ..kernel import Kernel
-from ..stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
-from ..step_control import step_factor
+from ..front import Kernel
+from ...physics.stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ...physics.step_control import step_factor
 
 TWO_PI = 2.0 * math.pi
 # The "law" of an undamped run with a partitioned tableau (velocity Verlet): the forces of

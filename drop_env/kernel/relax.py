@@ -17,8 +17,8 @@ from scipy.optimize import minimize
 
 from ..physics.energy import potential_energy
 from ..physics.forces import accelerations
-from .network import Network
-from .spec import NetworkSpec
+from ..network.network import Network
+from ..network.spec import NetworkSpec
 
 
 @dataclass(frozen=True, eq=False)
