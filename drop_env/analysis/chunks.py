@@ -56,12 +56,18 @@ def save_chunk(path: Path, result: dict[str, np.ndarray]) -> None:
     tmp.replace(path)  # atomic on one file system
 
 
-def run_chunks(chunks, *, cache_dir=None, executor: str = "local", progress: bool = True,
-               desc: str = "sweep", unit: str = "chunk") -> list[dict[str, np.ndarray]]:
-    """Results of every chunk, in order. Finished chunks come from ``cache_dir``."""
+def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str | None = None,
+               progress: bool = True, desc: str = "sweep", unit: str = "chunk") -> list[dict[str, np.ndarray]]:
+    """Results of every chunk, in order. Finished chunks come from ``cache_dir``.
+
+    ``executor="local"`` runs the chunks one after the other in this process (each chunk
+    is already parallel over its batch members); ``address`` names the cluster of an
+    executor that has one."""
     chunks = list(chunks)
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; use one of {EXECUTORS}")
+    if executor == "local" and address is not None:
+        raise ValueError(f"address={address!r} is for a cluster executor; the local executor takes none")
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
