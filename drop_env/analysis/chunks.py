@@ -5,10 +5,16 @@ pure function call ``fn(*args) -> dict[str, np.ndarray]`` (one batched kernel ru
 reading), named by a key that hashes everything its result depends on. ``run_chunks``
 runs them, reading finished ones from ``cache_dir`` and writing each new one there as it
 completes (atomically: a killed sweep never leaves half a chunk), so an interrupted sweep
-resumes where it stopped and a changed sweep never reads stale results.
+resumes where it stopped and a changed sweep never reads stale results. Without a cache a
+chunk may return any picklable value.
 
 ``fn`` must be a module-level function and ``args`` picklable: that is what lets an
 executor other than the local loop send a chunk to another process or machine.
+
+Executors: ``"local"`` runs the chunks one after the other in this process (each chunk is
+already parallel over its batch members); ``"ray"`` sends each chunk as one task to a Ray
+cluster (:mod:`drop_env.analysis.ray_executor`, imported only then). Both give the same
+results, and the same cache, bit for bit.
 """
 from __future__ import annotations
 
@@ -20,13 +26,13 @@ from typing import Callable
 
 import numpy as np
 
-EXECUTORS = ("local",)
+EXECUTORS = ("local", "ray")
 
 
 @dataclass(frozen=True)
 class Chunk:
     """One unit of a sweep: ``fn(*args)`` returns a dict of arrays; ``key`` names the
-    result in the cache; ``cost`` is its weight on the progress bar (e.g. time units)."""
+    result in the cache; ``cost`` is its weight on the progress bar (e.g. grid points)."""
 
     key: str
     fn: Callable
@@ -51,23 +57,33 @@ def load_chunk(path: Path) -> dict[str, np.ndarray]:
 
 
 def save_chunk(path: Path, result: dict[str, np.ndarray]) -> None:
+    if not (isinstance(result, dict) and all(isinstance(v, np.ndarray) for v in result.values())):
+        raise TypeError(f"a cached chunk must return a dict of numpy arrays, not {type(result).__name__}; "
+                        "run chunks with other results without cache_dir")
     tmp = path.with_suffix(".tmp.npz")
     np.savez(tmp, **result)
     tmp.replace(path)  # atomic on one file system
 
 
 def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str | None = None,
-               progress: bool = True, desc: str = "sweep", unit: str = "chunk") -> list[dict[str, np.ndarray]]:
-    """Results of every chunk, in order. Finished chunks come from ``cache_dir``.
+               task_cpus: int | None = None, progress: bool = True, desc: str = "sweep",
+               unit: str = "chunk") -> list:
+    """Results of every chunk, in order. Finished chunks come from ``cache_dir``; each
+    new one is written there as soon as it is done, by this process.
 
-    ``executor="local"`` runs the chunks one after the other in this process (each chunk
-    is already parallel over its batch members); ``address`` names the cluster of an
-    executor that has one."""
+    ``executor="ray"`` runs one Ray task per missing chunk on the cluster at ``address``
+    (``ray.init`` semantics: None starts a local cluster unless ``RAY_ADDRESS`` or a
+    cluster started here by ``ray start`` is found; ``"auto"``; ``"host:port"``;
+    ``"ray://host:port"``; a process already connected keeps its connection), each task
+    on ``task_cpus`` CPUs (default 1) with as many numba threads."""
     chunks = list(chunks)
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; use one of {EXECUTORS}")
-    if executor == "local" and address is not None:
-        raise ValueError(f"address={address!r} is for a cluster executor; the local executor takes none")
+    for name, value in (("address", address), ("task_cpus", task_cpus)):
+        if executor == "local" and value is not None:
+            raise ValueError(f"{name}={value!r} is for executor='ray'; the local executor takes none")
+    if task_cpus is not None and not (isinstance(task_cpus, int) and task_cpus >= 1):
+        raise ValueError(f"task_cpus={task_cpus!r} must be an integer >= 1")
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
@@ -75,16 +91,30 @@ def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str 
 
     bar = tqdm(total=sum(c.cost for c in chunks), desc=desc, unit=unit, disable=not progress)
     results: list = [None] * len(chunks)
-    try:
-        for i, c in enumerate(chunks):
-            path = _cache_path(cache, c.key)
-            if path is not None and path.exists():
-                results[i] = load_chunk(path)
-            else:
-                results[i] = c.fn(*c.args)
-                if path is not None:
-                    save_chunk(path, results[i])
+    todo = []
+    for i, c in enumerate(chunks):
+        path = _cache_path(cache, c.key)
+        if path is not None and path.exists():
+            results[i] = load_chunk(path)
             bar.update(c.cost)
+        else:
+            todo.append(i)
+
+    def done(i, result):
+        path = _cache_path(cache, chunks[i].key)
+        if path is not None:
+            save_chunk(path, result)
+        results[i] = result
+        bar.update(chunks[i].cost)
+
+    try:
+        if executor == "local":
+            for i in todo:
+                done(i, chunks[i].fn(*chunks[i].args))
+        elif todo:
+            from .ray_executor import run_on_ray
+
+            run_on_ray({i: chunks[i] for i in todo}, done, address=address, task_cpus=task_cpus or 1)
     finally:
         bar.close()
     return results
