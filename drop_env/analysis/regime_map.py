@@ -1,23 +1,22 @@
 """Regime maps: the locking class over an (a′, f′) grid, the paper's last figure.
 
 The grid is run as batches of the kernel (one member per grid point, the kernel is
-parallel over members), chunk by chunk; each finished chunk is written to the cache
-folder under a name that hashes the scene and the sweep, so an interrupted sweep resumes
-where it stopped and a changed sweep never reads stale results.
+parallel over members), chunk by chunk, by :func:`~drop_env.analysis.chunks.run_chunks`
+(here or on a Ray cluster); each finished chunk is written to the cache folder under a
+name that hashes the scene and the sweep, so an interrupted sweep resumes where it
+stopped and a changed sweep never reads stale results.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import asdict, dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
-from ..kernel import Kernel
 from ..kernel import build_kernel
 from ..scene import Scene
+from .chunks import Chunk, run_chunks
 from .locking import KINDS, LABEL_NAMES, LockingParams, classify_locking
 from ..observables import polygon_modes, radii
 from .shapes import quadrant_imbalance
@@ -118,14 +117,20 @@ def outer_mass(network) -> int:
     return int(network.layer_slices[-1].start)
 
 
-def _run_chunk(k_free: Kernel, k_rec: Kernel, sweep: Sweep, a: np.ndarray, f: np.ndarray, mass: int,
-               params: LockingParams, progress) -> dict:
+def _regime_chunk(scene: Scene, sweep: Sweep, backend: str, params: LockingParams, first: int, last: int) -> dict:
+    """Grid points ``first:last`` of ``sweep`` on ``scene``, run as one batch and read:
+    one value per point for each of ``FIELDS``. Builds its own kernels, so that a chunk
+    is a few small arguments wherever it runs."""
+    every = max(1, int(round(sweep.sample_every / scene.dt)))
+    k_free = build_kernel(replace(scene, record=(), record_every=1), backend=backend)
+    k_rec = build_kernel(replace(scene, record=("positions",), record_every=every), backend=backend)
     net = k_free.network
-    dt = k_free.scene.dt
-    every = k_rec.scene.record_every
+    mass = outer_mass(net)
+    A, F = sweep.points()
+    a, f = A[first:last], F[first:last]
+    dt = scene.dt
     st = k_free.initial_state(batch=a.size, perturbation=sweep.perturbation, rng=sweep.seed)
     st = settle(k_free, st, a, f, sweep.transient, sweep.ramp)
-    progress(sweep.transient)
     n_total = int(round(sweep.window / dt)) // every * every
     seg = max(every, int(round(5.0 / dt)) // every * every)
     B = a.size
@@ -148,7 +153,6 @@ def _run_chunk(k_free: Kernel, k_rec: Kernel, sweep: Sweep, a: np.ndarray, f: np
         c2_sum += (np.abs(c) ** 2).sum(axis=1)
         n_samples += pos.shape[1]
         done += n
-        progress(n * dt)
     x = np.concatenate(series, axis=1)
     sample_dt = every * dt
     out = {name: np.zeros(B) for name in FIELDS}
@@ -171,51 +175,45 @@ def _run_chunk(k_free: Kernel, k_rec: Kernel, sweep: Sweep, a: np.ndarray, f: np
     return out
 
 
-def sweep_regimes(scene: Scene, sweep: Sweep = Sweep(), *, cache_dir=None, backend: str = "numba",
-                  params: LockingParams = LockingParams(), progress: bool = True, desc: str = "regime map") -> RegimeMap:
-    """Run the grid of ``sweep`` on ``scene`` (its record settings are replaced by what
-    the sweep needs) and classify every point. With ``cache_dir`` each chunk is stored
-    there and read back on a later call with the same scene and sweep."""
+def regime_chunks(scene: Scene, sweep: Sweep = Sweep(), *, backend: str = "numba",
+                  params: LockingParams = LockingParams()) -> list[Chunk]:
+    """The chunks of ``sweep`` on ``scene`` (``sweep.chunk`` grid points each), for
+    :func:`~drop_env.analysis.chunks.run_chunks`; :func:`assemble` turns their results
+    into the map. Several maps' chunks can go to one ``run_chunks`` call."""
     if not isinstance(scene, Scene):
         raise ValueError(f"scene={scene!r} must be a drop_env.Scene")
     if not isinstance(sweep, Sweep):
         raise ValueError(f"sweep={sweep!r} must be a Sweep(...)")
-    every = max(1, int(round(sweep.sample_every / scene.dt)))
-    k_free = build_kernel(replace(scene, record=(), record_every=1), backend=backend)
-    k_rec = build_kernel(replace(scene, record=("positions",), record_every=every), backend=backend)
-    mass = outer_mass(k_free.network)
-    A, F = sweep.points()
-    n_chunks = math.ceil(A.size / sweep.chunk)
+    mass = outer_mass(build_kernel(replace(scene, record=(), record_every=1), backend=backend).network)
+    n = sweep.a[2] * sweep.f[2]
+    # the names a map's chunks have always had in the cache, so existing caches stay valid
     key = _key(scene, sweep, mass) + f"-{hashlib.sha256(repr(params).encode()).hexdigest()[:8]}"
-    cache = Path(cache_dir) if cache_dir is not None else None
-    if cache is not None:
-        cache.mkdir(parents=True, exist_ok=True)
-    from tqdm.auto import tqdm
+    bounds = [(lo, min(lo + sweep.chunk, n)) for lo in range(0, n, sweep.chunk)]
+    return [Chunk(f"{key}-chunk{c:04d}", _regime_chunk, (scene, sweep, backend, params, lo, hi), cost=hi - lo)
+            for c, (lo, hi) in enumerate(bounds)]
 
-    per_chunk = sweep.transient + sweep.window
-    bar = tqdm(total=n_chunks * per_chunk, desc=desc, unit="t", disable=not progress,
-               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} time units x chunk [{elapsed}<{remaining}]")
-    parts = []
-    for c in range(n_chunks):
-        sl = slice(c * sweep.chunk, min((c + 1) * sweep.chunk, A.size))
-        path = cache / f"{key}-chunk{c:04d}.npz" if cache is not None else None
-        if path is not None and path.exists():
-            with np.load(path) as z:
-                parts.append({name: z[name] for name in FIELDS})
-            bar.update(per_chunk)
-            continue
-        out = _run_chunk(k_free, k_rec, sweep, A[sl], F[sl], mass, params, bar.update)
-        if path is not None:
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez(tmp, **out)
-            tmp.replace(path)  # atomic: a killed sweep never leaves half a chunk
-        parts.append(out)
-    bar.close()
+
+def assemble(scene: Scene, sweep: Sweep, parts) -> RegimeMap:
+    """The map from the results of :func:`regime_chunks`, in their order."""
     shape = (sweep.a[2], sweep.f[2])
     data = {name: np.concatenate([p[name] for p in parts]).reshape(shape) for name in FIELDS}
     for name in ("label", "kind", "p", "q", "status", "lobes"):
         data[name] = data[name].astype(int)
     return RegimeMap(sweep, scene, data)
+
+
+def sweep_regimes(scene: Scene, sweep: Sweep = Sweep(), *, cache_dir=None, backend: str = "numba",
+                  params: LockingParams = LockingParams(), progress: bool = True, desc: str = "regime map",
+                  executor: str = "local", address: str | None = None) -> RegimeMap:
+    """Run the grid of ``sweep`` on ``scene`` (its record settings are replaced by what
+    the sweep needs) and classify every point. With ``cache_dir`` each chunk is stored
+    there and read back on a later call with the same scene and sweep. ``executor`` and
+    ``address`` say where the chunks run (:func:`~drop_env.analysis.chunks.run_chunks`);
+    the map is the same bit for bit wherever they do."""
+    chunks = regime_chunks(scene, sweep, backend=backend, params=params)
+    parts = run_chunks(chunks, cache_dir=cache_dir, executor=executor, address=address, progress=progress,
+                       desc=desc, unit="point")
+    return assemble(scene, sweep, parts)
 
 
 LABEL_COLOURS = {-1: "#000000", 0: "#bdbdbd", 1: "#4c72b0", 2: "#dd8452", 3: "#55a868", 4: "#c44e52", 5: "#8172b3"}
