@@ -2,12 +2,14 @@
 locking class, symmetry, inverted polygons, dominant oscillating lobe count."""
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..kernel import build_kernel
 from ..scene import Scene
+from .chunks import Chunk, chunk_key, run_chunks
 from .locking import Locking, LockingParams, classify_locking
 from ..observables import radii
 from .paper_cases import PaperCase
@@ -100,13 +102,11 @@ def free_line(x, dt: float, f_p: float) -> float:
     return float("nan")
 
 
-def run_cases(scene: Scene, cases, run: CaseRun = CaseRun(), *, backend: str = "numba",
-              params: LockingParams = LockingParams(), keep_series: bool = True) -> list[CaseResult]:
-    """Run every case of ``cases`` on ``scene`` as one batch and read it; without
-    ``keep_series`` the results hold the verdicts only (the series are dropped)."""
-    cases = tuple(cases)
-    if not cases or not all(isinstance(c, PaperCase) for c in cases):
-        raise ValueError("cases must be a non-empty sequence of PaperCase (see drop_env.analysis.paper_cases)")
+def _case_set(scene: Scene, cases: tuple, run: CaseRun, backend: str, params: LockingParams,
+              keep_series: bool) -> tuple[list[CaseResult], float]:
+    """One set of cases run as one batch and read (a chunk of :func:`run_case_sets`):
+    the results and the seconds it took where it ran."""
+    t0 = time.perf_counter()
     every = max(1, int(round(run.sample_every / scene.dt)))
     k_free = build_kernel(replace(scene, record=(), record_every=1), backend=backend)
     k_rec = build_kernel(replace(scene, record=("positions", "phase"), record_every=every), backend=backend)
@@ -142,5 +142,37 @@ def run_cases(scene: Scene, cases, run: CaseRun = CaseRun(), *, backend: str = "
         out.append(CaseResult(c, float(f[b]), status, lk, sym, inv, inv.lobes, float(x.std()),
                               pos[b], ph[b], times[b], mass, scene.network, run.axis_tolerance, free))
     if not keep_series:
-        out = [replace(r, positions=r.positions[:0], phase=r.phase[:0], times=r.times[:0]) for r in out]
-    return out
+        # copies: a view of the batch's record would keep all of it in memory
+        out = [replace(r, positions=r.positions[:0].copy(), phase=r.phase[:0].copy(), times=r.times[:0].copy())
+               for r in out]
+    return out, time.perf_counter() - t0
+
+
+def run_case_sets(sets, *, backend: str = "numba", params: LockingParams = LockingParams(),
+                  keep_series: bool = True, executor: str = "local", address: str | None = None,
+                  progress: bool = False, desc: str = "case runs") -> list[tuple[list[CaseResult], float]]:
+    """Run each ``(scene, cases, run)`` of ``sets`` as one batch (one chunk of
+    :func:`~drop_env.analysis.chunks.run_chunks`, so that on ``executor="ray"`` the sets
+    run at the same time) and read it. Returns, per set, its results (as
+    :func:`run_cases`) and the seconds its run took."""
+    chunks = []
+    for scene, cases, run in sets:
+        cases = tuple(cases)
+        if not cases or not all(isinstance(c, PaperCase) for c in cases):
+            raise ValueError("cases must be a non-empty sequence of PaperCase (see drop_env.analysis.paper_cases)")
+        if not isinstance(scene, Scene) or not isinstance(run, CaseRun):
+            raise ValueError(f"each set is (Scene, cases, CaseRun); got ({scene!r}, ..., {run!r})")
+        args = (scene, cases, run, backend, params, keep_series)
+        chunks.append(Chunk(chunk_key(*args), _case_set, args, cost=len(cases)))
+    return run_chunks(chunks, executor=executor, address=address, progress=progress, desc=desc, unit="case")
+
+
+def run_cases(scene: Scene, cases, run: CaseRun = CaseRun(), *, backend: str = "numba",
+              params: LockingParams = LockingParams(), keep_series: bool = True,
+              executor: str = "local", address: str | None = None) -> list[CaseResult]:
+    """Run every case of ``cases`` on ``scene`` as one batch and read it; without
+    ``keep_series`` the results hold the verdicts only (the series are dropped).
+    ``executor``/``address``: where the batch runs (:func:`run_case_sets`)."""
+    ((results, _),) = run_case_sets([(scene, cases, run)], backend=backend, params=params, keep_series=keep_series,
+                                    executor=executor, address=address)
+    return results

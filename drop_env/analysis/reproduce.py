@@ -15,10 +15,11 @@ import numpy as np
 
 from ..network.spec import NetworkSpec
 from ..scene import Scene
-from .case_runs import CaseResult, CaseRun, run_cases
+from .case_runs import CaseResult, CaseRun, run_case_sets, run_cases
+from .chunks import run_chunks
 from .locking import LABEL_NAMES
 from .paper_cases import PAPER_CASES, case
-from .regime_map import RegimeMap, Sweep, plot_regime_map, sweep_regimes
+from .regime_map import RegimeMap, Sweep, assemble, plot_regime_map, regime_chunks, sweep_regimes
 
 TWO_PI = 2.0 * np.pi
 PAPER_DT = 1e-3
@@ -123,33 +124,46 @@ def _verdict(r: CaseResult) -> tuple:
     return _cell(r), r.lobes
 
 
-def _run_reading(rd: Reading) -> tuple[Reading, list[CaseResult], str]:
-    """The reading's cases at the study's step and at the paper's dt = 0.001; the study's
-    step is kept only where it reads every case the same, else the reading runs at
-    0.001. Returns the reading as run, its results and a line for the report."""
-    coarse = run_cases(rd.scene, PAPER_CASES, rd.run, keep_series=False)
-    fine = run_cases(replace(rd.scene, dt=PAPER_DT), PAPER_CASES, rd.run, keep_series=False)
-    differ = [f"{x.case.figure}: {_cell(x)} at {PAPER_DT:g}, {_cell(y)} at {rd.scene.dt:g}"
-              for x, y in zip(fine, coarse) if _verdict(x) != _verdict(y)]
-    if not differ:
-        return rd, coarse, f"{rd.name}: 8/8 cases read the same at dt = {rd.scene.dt:g}; run at {rd.scene.dt:g}"
-    line = (f"{rd.name}: {len(PAPER_CASES) - len(differ)}/{len(PAPER_CASES)} the same, so run at "
-            f"dt = {PAPER_DT:g} (" + "; ".join(differ) + ")")
-    return replace(rd, scene=replace(rd.scene, dt=PAPER_DT)), fine, line
+def _run_readings(rds, executor: str, address, progress: bool) -> list[tuple[Reading, list[CaseResult], str, float]]:
+    """Each reading's cases at the study's step and at the paper's dt = 0.001 (all of
+    them in one batch of runs, side by side on a cluster); the study's step is kept only
+    where it reads every case the same, else the reading runs at 0.001. Returns per
+    reading: the reading as run, its results, a line for the report, and the seconds its
+    two runs took."""
+    sets = [(scene, PAPER_CASES, rd.run) for rd in rds for scene in (rd.scene, replace(rd.scene, dt=PAPER_DT))]
+    runs = run_case_sets(sets, keep_series=False, executor=executor, address=address, progress=progress,
+                         desc="readings")
+    out = []
+    for rd, (coarse, t_coarse), (fine, t_fine) in zip(rds, runs[0::2], runs[1::2]):
+        seconds = t_coarse + t_fine
+        differ = [f"{x.case.figure}: {_cell(x)} at {PAPER_DT:g}, {_cell(y)} at {rd.scene.dt:g}"
+                  for x, y in zip(fine, coarse) if _verdict(x) != _verdict(y)]
+        if not differ:
+            out.append((rd, coarse, f"{rd.name}: 8/8 cases read the same at dt = {rd.scene.dt:g}; run at "
+                                    f"{rd.scene.dt:g}", seconds))
+            continue
+        line = (f"{rd.name}: {len(PAPER_CASES) - len(differ)}/{len(PAPER_CASES)} the same, so run at "
+                f"dt = {PAPER_DT:g} (" + "; ".join(differ) + ")")
+        out.append((replace(rd, scene=replace(rd.scene, dt=PAPER_DT)), fine, line, seconds))
+    return out
 
 
-def _dt_check(scene: Scene, plan: Plan, progress: bool) -> tuple[float, list[str]]:
-    """Classify a small grid at the paper's dt and at larger ones; the largest dt that
-    changes no class is used for the map."""
+def _dt_check(scene: Scene, plan: Plan, progress: bool, executor: str, address) -> tuple[float, list[str]]:
+    """Classify a small grid at the paper's dt and at larger ones (all in one batch of
+    chunks); the largest dt that changes no class is used for the map."""
     na, nf = plan.dt_check
     sweep = Sweep(a=(plan.map_a[0], plan.map_a[1], na), f=(plan.map_f[0], plan.map_f[1], nf),
                   transient=plan.map_transient, window=plan.map_window, chunk=na * nf)
     scene = replace(scene, dt=PAPER_DT)
-    ref = sweep_regimes(scene, sweep, progress=progress, desc="dt check, dt=0.001")
+    scenes = [scene] + [replace(scene, dt=dt) for dt in plan.dt_candidates]
+    per_map = [regime_chunks(sc, sweep) for sc in scenes]
+    parts = run_chunks([c for chunks in per_map for c in chunks], executor=executor, address=address,
+                       progress=progress, desc="dt check", unit="point")
+    n = len(per_map[0])
+    ref, *others = [assemble(sc, sweep, parts[k * n:(k + 1) * n]) for k, sc in enumerate(scenes)]
     lines = [f"grid {na}×{nf} over the map's range, transient {plan.map_transient:g}, window {plan.map_window:g}"]
     chosen = scene.dt
-    for dt in plan.dt_candidates:
-        other = sweep_regimes(replace(scene, dt=dt), sweep, progress=progress, desc=f"dt check, dt={dt:g}")
+    for dt, other in zip(plan.dt_candidates, others):
         same = other.kind == ref.kind
         lines.append(f"dt = {dt:g}: {int(same.sum())}/{same.size} points in the same class as at dt = 0.001"
                      + ("" if same.all() else " (differ at a′, f′ = " + ", ".join(
@@ -170,9 +184,11 @@ def _map_lookup(rmap: RegimeMap, a: float, f: float) -> str:
     return f"{kind} (lobes {rmap.lobes[i, j]})"
 
 
-def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) -> Path:
+def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None, executor: str = "local",
+              address: str | None = None) -> Path:
     """Run the whole study, write the figures to ``out/figures`` and the report to
-    ``out/REPRODUCTION.md``; returns the report's path."""
+    ``out/REPRODUCTION.md``; returns the report's path. ``executor``/``address``: where
+    the runs go (:func:`drop_env.analysis.chunks.run_chunks`; the same results anywhere)."""
     from . import figures as F
 
     t_start = time.time()
@@ -185,26 +201,25 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     # 1. every reading on the paper's cases, at the study's step where it reads them as
     # the paper's dt does (verdicts only: the figures rerun the chosen reading with series)
     tables, case_lines = [], []
-    for rd in readings(plan):
-        t0 = time.time()
-        rd, res, line = _run_reading(rd)
+    for rd, res, line, seconds in _run_readings(readings(plan), executor, address, progress):
         case_lines.append(line)
-        tables.append((rd, res, time.time() - t0))
+        tables.append((rd, res, seconds))
         if progress:
-            print(f"reading {rd.name}: {_score(res)[0]}/{len(res)} agree ({time.time() - t0:.0f} s)", flush=True)
+            print(f"reading {rd.name}: {_score(res)[0]}/{len(res)} agree ({seconds:.0f} s)", flush=True)
 
     # 2. the default scene: the reading that agrees most (ties: the earlier, simpler one)
     best = max(range(len(tables)), key=lambda k: (*_rank(tables[k][1]), -k))
     chosen_rd = tables[best][0]
-    chosen = run_cases(chosen_rd.scene, PAPER_CASES, chosen_rd.run)
+    chosen = run_cases(chosen_rd.scene, PAPER_CASES, chosen_rd.run, executor=executor, address=address)
     by_name = {r.case.name: r for r in chosen}
 
     # 3. step size of the map, measured, then the map
-    map_dt, dt_lines = _dt_check(chosen_rd.scene, plan, progress)
+    map_dt, dt_lines = _dt_check(chosen_rd.scene, plan, progress, executor, address)
     sweep = Sweep(a=plan.map_a, f=plan.map_f, transient=plan.map_transient, window=plan.map_window,
                   perturbation=chosen_rd.run.perturbation, ramp=min(chosen_rd.run.ramp, plan.map_transient))
     t0 = time.time()
-    rmap = sweep_regimes(replace(chosen_rd.scene, dt=map_dt), sweep, cache_dir=cache, progress=progress)
+    rmap = sweep_regimes(replace(chosen_rd.scene, dt=map_dt), sweep, cache_dir=cache, progress=progress,
+                         executor=executor, address=address)
     map_seconds = time.time() - t0
     marks = [(c.a, c.f * k, c.name.split("-")[0] + tail) for c in PAPER_CASES
              for k, tail in ((1.0, ""), (0.5, "/2"), (1 / TWO_PI, "/2π"))]
@@ -227,12 +242,14 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     F.animation_gif(by_name["fig2-a4.8"], figdir / "network_a4.8_f1.38.gif")
     as_run = {rd.name: rd for rd, _, _ in tables}
     angular = as_run["f′ angular"]
-    ang = run_cases(angular.scene, [case("fig2-a4.8"), case("fig2-a3.6")], angular.run)
+    ang = run_cases(angular.scene, [case("fig2-a4.8"), case("fig2-a3.6")], angular.run,
+                    executor=executor, address=address)
     F.figure_radii_spectra_polygons(ang, figdir / "fig2_angular_reading.png",
                                     "Paper Fig. 2 points under the reading 'f′ angular' (f = f′/2π)")
     F.animation_gif(ang[0], figdir / "network_a4.8_f1.38_angular.gif", periods=2.0)
     half = as_run["f′/2"]
-    halves = run_cases(half.scene, [case("fig2-a4.8"), case("fig2-a3.6")], half.run)
+    halves = run_cases(half.scene, [case("fig2-a4.8"), case("fig2-a3.6")], half.run,
+                       executor=executor, address=address)
     F.figure_radii_spectra_polygons(halves, figdir / "fig2_half_frequency_reading.png",
                                     "Paper Fig. 2 points under the reading 'f′/2' (f = f′/2)")
     F.animation_gif(halves[0], figdir / "network_a4.8_f1.38_half.gif", periods=4.0)
@@ -240,7 +257,8 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
 
     # the switch-on ringing, seen once per forcing period from t′ = 0
     long_run = run_cases(chosen_rd.scene, PAPER_CASES,
-                         replace(chosen_rd.run, transient=0.0, window=plan.transient + plan.window, ramp=0.0))
+                         replace(chosen_rd.run, transient=0.0, window=plan.transient + plan.window, ramp=0.0),
+                         executor=executor, address=address)
     F.figure_strobe(long_run, figdir / "fig9_switch_on_ringing.png",
                     f"Outer-mass radius once per forcing period from t′ = 0 ({tag}, forcing switched on at once)")
     del long_run

@@ -17,12 +17,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="short runs and a small map: a smoke test, not the study")
     p.add_argument("--cache", default=None, help="folder for the regime map's chunks (default OUT/.cache)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="where the runs go: this process (default) or a Ray cluster, one task per batch "
+                        "(needs pip install 'drop_env[ray]'; the same results either way)")
+    p.add_argument("--address", default=None,
+                   help="the Ray cluster (ray.init's address: auto, HOST:PORT, ray://HOST:PORT; default: "
+                        "RAY_ADDRESS, else a cluster started on this machine, else a new local one)")
     return p
 
 
 def run(args) -> int:
     from ..analysis.reproduce import reproduce
 
-    path = reproduce(args.out, quick=args.quick, progress=not args.no_progress, cache=args.cache)
+    path = reproduce(args.out, quick=args.quick, progress=not args.no_progress, cache=args.cache,
+                     executor=args.executor, address=args.address)
     print(f"wrote {path}")
     return 0
