@@ -1,0 +1,144 @@
+"""Sweeps on a Ray cluster (a local one on 2 CPUs, started once for this module): the
+same map and the same cache as the local run, bit for bit; a killed driver resumes from
+the cache computing only what is missing; a killed worker's chunk is run again; each
+task runs as many numba threads as it has CPUs. And nothing imports ray unless asked."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from drop_env import Scene  # noqa: E402
+from drop_env.analysis.chunks import Chunk, load_chunk, run_chunks  # noqa: E402
+from drop_env.analysis.regime_map import FIELDS, Sweep, sweep_regimes  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+# 32 points in 8 chunks of 4, three classes: on the cluster (1 CPU per task) a chunk runs
+# its 4 members as one vector on one thread, locally (2 threads) one by one, two at a time.
+SCENE = Scene(start="relaxed", dt=1e-2)
+SWEEP = Sweep(a=(0.5, 6.0, 8), f=(0.3, 1.6, 4), transient=40.0, window=40.0, ramp=20.0, perturbation=0.0,
+              chunk=4, sample_every=0.02)
+N_CHUNKS = 8
+
+# the chunk functions below travel by value: the workers cannot import this test module
+ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    ray.init(num_cpus=2, include_dashboard=False)
+    yield ray.get_runtime_context().gcs_address
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def local_map(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("local")
+    return sweep_regimes(SCENE, SWEEP, cache_dir=cache, progress=False), cache
+
+
+def _cached(cache: Path) -> dict[str, tuple[int, int]]:
+    """The finished chunks in ``cache``: name -> (inode, mtime_ns)."""
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in cache.glob("*.npz")
+            if not p.name.endswith(".tmp.npz")}
+
+
+def _assert_same_map(m, ref):
+    for name in FIELDS:
+        np.testing.assert_array_equal(m.data[name], ref.data[name], err_msg=name, strict=True)
+
+
+def test_a_map_on_ray_equals_the_local_run_and_its_cache(cluster, local_map, tmp_path):
+    ref, ref_cache = local_map
+    assert len({*ref.label.ravel()}) == 3  # a map whose labels say something
+    m = sweep_regimes(SCENE, SWEEP, cache_dir=tmp_path, progress=False, executor="ray")
+    _assert_same_map(m, ref)
+    assert sorted(_cached(tmp_path)) == sorted(_cached(ref_cache))
+    assert len(_cached(tmp_path)) == N_CHUNKS
+    for name in _cached(ref_cache):
+        a, b = load_chunk(ref_cache / name), load_chunk(tmp_path / name)
+        assert a.keys() == b.keys()
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], strict=True)
+
+
+DRIVER = textwrap.dedent("""
+    import sys
+    from drop_env.analysis.regime_map import sweep_regimes
+    from test_ray import SCENE, SWEEP
+    sweep_regimes(SCENE, SWEEP, cache_dir=sys.argv[1], progress=False, executor="ray", address=sys.argv[2])
+""")
+
+
+def test_a_killed_driver_resumes_from_the_cache(cluster, local_map, tmp_path):
+    cache = tmp_path / "cache"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER, str(cache), cluster], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while len(_cached(cache)) < 2 and driver.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    driver.send_signal(signal.SIGKILL)
+    _, err = driver.communicate()
+    assert driver.returncode == -signal.SIGKILL, err.decode()[-2000:]
+    before = _cached(cache)
+    assert 2 <= len(before) < N_CHUNKS, f"{len(before)} chunks cached when the driver was killed"
+    m = sweep_regimes(SCENE, SWEEP, cache_dir=cache, progress=False, executor="ray")
+    after = _cached(cache)
+    assert len(after) == N_CHUNKS
+    assert {k: after[k] for k in before} == before  # the finished chunks were read, not run again
+    _assert_same_map(m, local_map[0])
+
+
+def _die_once(marker: str, value: float) -> dict:
+    if not os.path.exists(marker):
+        Path(marker).touch()
+        os._exit(1)  # the worker process dies, as on a lost node
+    return {"value": np.array([value])}
+
+
+def test_a_killed_worker_is_run_again(cluster, tmp_path):
+    marker = tmp_path / "died"
+    (out,) = run_chunks([Chunk("once", _die_once, (str(marker), 2.5))], executor="ray", progress=False)
+    assert marker.exists()
+    np.testing.assert_array_equal(out["value"], [2.5])
+
+
+def _threads() -> dict:
+    import numba
+
+    return {"threads": np.array([numba.get_num_threads()])}
+
+
+@pytest.mark.parametrize("cpus", [1, 2])
+def test_a_task_runs_as_many_numba_threads_as_it_has_cpus(cluster, cpus):
+    (out,) = run_chunks([Chunk("t", _threads, ())], executor="ray", task_cpus=cpus, progress=False)
+    assert out["threads"][0] == cpus
+
+
+def test_drop_env_agents_and_a_local_sweep_never_import_ray(tmp_path):
+    code = textwrap.dedent(f"""
+        import sys
+        import drop_env, agents, agents.results, drop_env.cli
+        from drop_env import Scene
+        from drop_env.analysis.regime_map import Sweep, sweep_regimes
+        from drop_env.analysis.case_runs import run_cases
+        from drop_env.analysis.paper_cases import case
+        sweep_regimes(Scene(dt=2e-2), Sweep(a=(1.0, 2.0, 2), f=(1.0, 1.5, 1), transient=2.0, window=2.0),
+                      cache_dir={str(tmp_path)!r}, progress=False)
+        run_cases(Scene(dt=2e-2), [case("fig2-a4.8")])
+        loaded = sorted(m for m in sys.modules if m == "ray" or m.startswith("ray."))
+        assert not loaded, loaded
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr[-2000:]
