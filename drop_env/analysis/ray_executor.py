@@ -47,12 +47,12 @@ def run_on_ray(chunks: dict, done, *, address: str | None = None, task_cpus: int
     ``done(index, result)`` in this process as each one finishes."""
     ray = connect(address)
     task = ray.remote(_task).options(num_cpus=task_cpus, max_retries=MAX_RETRIES, retry_exceptions=False)
-    pending = {task.remote(c.fn, c.args): i for i, c in chunks.items()}
+    index = {task.remote(c.fn, c.args): i for i, c in chunks.items()}
+    pending = list(index)
     try:
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                done(pending.pop(ref), ray.get(ref))
+            (ref,), pending = ray.wait(pending, num_returns=1)
+            done(index[ref], ray.get(ref))
     finally:
         for ref in pending:  # an error or Ctrl-C here: the cluster stops working for us
             ray.cancel(ref, force=True)
