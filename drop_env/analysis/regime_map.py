@@ -126,8 +126,8 @@ def _regime_chunk(scene: Scene, sweep: Sweep, backend: str, params: LockingParam
     k_rec = build_kernel(replace(scene, record=("positions",), record_every=every), backend=backend)
     net = k_free.network
     mass = outer_mass(net)
-    A, F = sweep.points()
-    a, f = A[first:last], F[first:last]
+    index = np.arange(first, last)  # into sweep.points(), f′ varying fastest
+    a, f = sweep.a_values[index // sweep.f[2]], sweep.f_values[index % sweep.f[2]]
     dt = scene.dt
     st = k_free.initial_state(batch=a.size, perturbation=sweep.perturbation, rng=sweep.seed)
     st = settle(k_free, st, a, f, sweep.transient, sweep.ramp)
