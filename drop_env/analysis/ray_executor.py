@@ -1,8 +1,8 @@
 """The Ray executor of :func:`drop_env.analysis.chunks.run_chunks`: one Ray task per chunk.
 
 A task carries the chunk's function (by reference: its module must be importable on the
-cluster's nodes, i.e. drop_env installed there) and its arguments (a scene and a sweep
-description, a few kB); it returns the chunk's result (for a regime map a few arrays of
+cluster's nodes, i.e. drop_env installed there) and its arguments (for a regime map a
+scene and a sweep description, about 1 kB pickled); it returns the chunk's result (for a regime map a few arrays of
 one value per grid point). The task sets numba's thread count to the CPUs Ray gave it, so
 tasks sharing a node do not oversubscribe its cores. Results come back to the driver in
 the order they finish (``ray.wait``); the driver writes each to the cache at once, so a
@@ -35,7 +35,7 @@ def connect(address: str | None = None):
     try:
         import ray
     except ImportError:
-        raise ImportError("executor='ray' needs Ray: pip install 'drop_env[ray]'") from None
+        raise ImportError("Ray is not installed: pip install 'drop_env[ray]'") from None
     if not ray.is_initialized():
         starts_local = address in (None, "local") and not os.environ.get("RAY_ADDRESS")
         ray.init(address=address, **({"include_dashboard": False} if starts_local else {}))
