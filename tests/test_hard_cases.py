@@ -92,13 +92,17 @@ def test_energy_balance_in_hard_cases(network, damping, a, f, lam_max):
 
 # Deterministic blow-ups, one per reason: (scene, a′, f′, start phase, status code).
 BLOWUPS = {
-    # h = 0.1 is too coarse for a′ = 20: the energy grows past the bound in a few steps.
-    "energy": (Scene(dt=0.1), 20.0, 1.0, 0.0, 3),
+    # h = 0.1 is too coarse for a′ = 20: the energy grows past the bound in a few steps
+    # (the network folds in the same substep: the fold test is off so that the energy
+    # bound is what catches it).
+    "energy": (Scene(dt=0.1, stability=Stability(detect_folding=False)), 20.0, 1.0, 0.0, 3),
     # A strong inward push (sin φ = −1) squeezes springs below a high floor.
     "compressed": (Scene(stability=Stability(min_stretch=0.3, max_energy_growth=1e300)), 200.0, 0.0, 1.5 * np.pi, 2),
     # Explicit RK with h = 0.1 on the stiff cubic damping: the state overflows to inf/NaN
     # (compression floor and energy bound switched off so that only this can catch it).
     "non-finite": (Scene(dt=0.1, stability=Stability(min_stretch=1e-300, max_energy_growth=1e300)), 20.0, 0.0, 0.5 * np.pi, 1),
+    # Slow strong forcing turns the relaxed network inside out (tests/test_folding.py).
+    "folded": (Scene(start="relaxed", dt=0.01), 8.0, 0.25, 0.0, 5),
 }
 
 

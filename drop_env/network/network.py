@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -18,6 +19,8 @@ class Network:
         positions: (N, 2) start positions, layer k on the circle of radius k.
         edges: (E, 2) int64 mass index pairs, i < j.
         rest_lengths: (E,) rest length of each spring (1 throughout).
+        triangles: (T, 3) the elements whose turning over means the network folded
+            (see the property).
     """
 
     spec: NetworkSpec
@@ -66,6 +69,50 @@ class Network:
         m = np.zeros(self.n_masses, dtype=bool)
         m[0] = True
         return m
+
+    @cached_property
+    def triangles(self) -> np.ndarray:
+        """The elements of the network, (T, 3) int64 mass indices, each ordered
+        counter-clockwise at the lattice positions.
+
+        A network folds when one of them turns over (its signed area changes sign).
+        They are, first, the triangular faces of the network: every triangle of springs
+        made of two neighbours in a ring (i, i + 1) and a mass of the next ring in or
+        out that is linked to both. Triangles inside one ring (three ring masses joined
+        by second-neighbour springs) overlap these faces and are not elements.
+        Second, where a rule leaves a ring side (i, i + 1) with no face inside it (the
+        ``sparse`` rule, custom edge lists), the sector (centre, i, i + 1) stands in:
+        it turns over when the two masses pass each other as seen from the centre, so
+        every ring keeps its angular order. For the triangulated 1-8-16-24 network
+        these are its 72 faces and no sector.
+        """
+        layer = self.layer_of
+        linked = {(int(i), int(j)) for i, j in self.edges} | {(int(j), int(i)) for i, j in self.edges}
+        neighbours: dict[int, set[int]] = {}
+        for i, j in linked:
+            neighbours.setdefault(i, set()).add(j)
+        x = self.positions
+        elements = []
+        for sl, n in zip(self.layer_slices[1:], self.layers[1:]):
+            for m in range(n):
+                i, j = sl.start + m, sl.start + (m + 1) % n
+                if (i, j) not in linked:
+                    thirds = []
+                else:
+                    common = neighbours[i] & neighbours[j]
+                    thirds = sorted(c for c in common if abs(int(layer[c]) - int(layer[i])) == 1)
+                for c in thirds:
+                    elements.append((i, j, c))
+                if not any(layer[c] < layer[i] for c in thirds):
+                    elements.append((0, i, j))
+        tri = np.array(elements, dtype=np.int64).reshape(-1, 3)
+        a, b, c = (x[tri[:, k]] for k in range(3))
+        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        # Clockwise at the start: swap two corners, so that every element starts positive.
+        tri[area2 < 0] = tri[area2 < 0][:, [0, 2, 1]]
+        tri = tri[np.abs(area2) > 1e-12]
+        tri.setflags(write=False)
+        return tri
 
     def layer_radii(self, positions: np.ndarray) -> np.ndarray:
         """Mean distance from the origin of each layer: (..., n_layers)."""

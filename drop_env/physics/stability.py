@@ -2,19 +2,35 @@
 
 A batch member whose state stops being trustworthy is stopped at the substep where
 that is first seen; it keeps its last good state and reports the step and the reason.
+
+Folding. A spring network can turn inside out without any spring failing: under slow
+strong forcing (below roughly f′ ≈ 0.3 + 0.04 a′ for the default network) masses of a
+ring pass each other and a triangle of springs inverts, and it stays inverted. That is a
+failure of the model, not a polygon of the drop, so it stops the member like a blow-up.
+The elements watched are :attr:`drop_env.Network.triangles`: the triangular faces of
+the network at its lattice positions, and for a ring side with no face inside it (sparse
+or custom networks) the sector it spans with the centre, so that every ring keeps its
+angular order. An element has turned over when its signed area (corners ordered
+counter-clockwise at the lattice) is no longer positive; a start that is already folded
+is stopped at substep 0, as a compressed one is.
+
+The tests themselves are written here once, as plain arithmetic on numbers: numpy runs
+them on arrays, torch on tensors and numba inlines them on scalars, so every backend
+decides alike.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
-OK, NONFINITE, COMPRESSED, ENERGY, STEP_SIZE = 0, 1, 2, 3, 4
+OK, NONFINITE, COMPRESSED, ENERGY, STEP_SIZE, FOLDED = 0, 1, 2, 3, 4, 5
 REASONS = {
     OK: "ok",
     NONFINITE: "non-finite state (NaN or inf in positions or velocities)",
     COMPRESSED: "spring compressed below the floor min_stretch",
     ENERGY: "energy grew beyond max_energy_growth per free mass",
     STEP_SIZE: "adaptive step size fell below 1e-9·dt (MIN_STEP_FRACTION)",
+    FOLDED: "folded: a triangle of the network turned over",
 }
 
 # An adaptive step smaller than this fraction of dt resolves nothing that a real run
@@ -32,17 +48,46 @@ class Stability:
         max_energy_growth: allowed growth of the total energy per free mass above its value
             at the start of the run (the forcing feeds energy in, but never without bound
             at the amplitudes of the paper).
+        detect_folding: stop a member whose network folds: one of its elements
+            (:attr:`drop_env.Network.triangles`) turned over, which the model cannot
+            undo and which no polygon of the drop looks like.
     """
 
     min_stretch: float = 0.05
     max_energy_growth: float = 1.0e3
+    detect_folding: bool = True
 
     def __post_init__(self):
         if not (math.isfinite(self.min_stretch) and 0.0 < self.min_stretch < 1.0):
             raise ValueError(f"min_stretch={self.min_stretch!r} must lie in (0, 1), e.g. 0.05")
         if not (math.isfinite(self.max_energy_growth) and self.max_energy_growth > 0.0):
             raise ValueError(f"max_energy_growth={self.max_energy_growth!r} must be a positive finite number, e.g. 1e3")
+        if not isinstance(self.detect_folding, bool):
+            raise ValueError(f"detect_folding={self.detect_folding!r} must be True or False")
 
 
 def reason(code: int) -> str:
     return REASONS[int(code)]
+
+
+def twice_signed_area(xa, ya, xb, yb, xc, yc):
+    """(b − a) × (c − a): twice the signed area of the triangle a, b, c, positive while
+    its corners run counter-clockwise. An element turned over when it is <= 0."""
+    return (xb - xa) * (yc - ya) - (yb - ya) * (xc - xa)
+
+
+def failure_code(energy_gain, min_stretch_seen, min_area, min_stretch, max_gain):
+    """The status code of a state: NONFINITE, else COMPRESSED, else FOLDED, else ENERGY,
+    else OK, from its energy gain over the start of the run, its smallest spring
+    stretch, its smallest :func:`twice_signed_area` of an element (+inf when folding is
+    not detected) and the limits.
+
+    Plain arithmetic, so that it runs alike on numbers, arrays and tensors: x − x is 0
+    for a finite x and NaN for ±inf or NaN, and a comparison times a code is that code
+    or 0. Once the numbers are finite each test and its opposite are exact complements.
+    """
+    nonfinite = (energy_gain - energy_gain != 0.0) | (min_stretch_seen - min_stretch_seen != 0.0)
+    finite = (energy_gain - energy_gain == 0.0) & (min_stretch_seen - min_stretch_seen == 0.0)
+    return nonfinite * NONFINITE + finite * (
+        (min_stretch_seen < min_stretch) * COMPRESSED + (min_stretch_seen >= min_stretch) * (
+            (min_area <= 0.0) * FOLDED + (min_area > 0.0) * (energy_gain > max_gain) * ENERGY))

@@ -24,7 +24,7 @@ from numba import literally, njit
 
 from ...scene import RECORDABLE
 from ..front import Kernel
-from ...physics.stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
 from ...physics.step_control import step_factor
 
 TWO_PI = 2.0 * math.pi
@@ -279,15 +279,33 @@ def _stage_phase(ph, c, h, omega):
     return p - TWO_PI if p >= TWO_PI else p
 
 
-@njit(**_jit)
-def _failure(energy, min_lam, energy_ref, min_stretch, max_growth):
-    if not (math.isfinite(energy) and math.isfinite(min_lam)):
-        return NONFINITE
-    if min_lam < min_stretch:
-        return COMPRESSED
-    if energy - energy_ref > max_growth:
-        return ENERGY
-    return OK
+_failure_code = njit(inline="always", **_jit)(failure_code)
+_twice_signed_area = njit(inline="always", **_jit)(twice_signed_area)
+
+
+@njit(inline="always", **_jit)
+def _failure(energy, min_lam, min_area, energy_ref, min_stretch, max_growth):
+    return _failure_code(energy - energy_ref, min_lam, min_area, min_stretch, max_growth)
+
+
+@njit(**_jit, **_noalias_option())
+def _min_area(q, tri, min_area):
+    """Smallest twice-signed area of the elements tri (3, T) of every member of state q
+    (4, N, L) into min_area (L,); +inf with no elements (folding not detected)."""
+    L = q.shape[2]
+    for l in range(L):
+        min_area[l] = np.inf
+    if L == 1:
+        for t in range(tri.shape[1]):
+            i, j, k = tri[0, t], tri[1, t], tri[2, t]
+            min_area[0] = min(min_area[0], _twice_signed_area(q[0, i, 0], q[1, i, 0], q[0, j, 0], q[1, j, 0],
+                                                              q[0, k, 0], q[1, k, 0]))
+    else:
+        for t in range(tri.shape[1]):
+            i, j, k = tri[0, t], tri[1, t], tri[2, t]
+            for l in range(L):
+                min_area[l] = min(min_area[l], _twice_signed_area(q[0, i, l], q[1, i, l], q[0, j, l], q[1, j, l],
+                                                                  q[0, k, l], q[1, k, l]))
 
 
 # The controller of the numpy reference, compiled: it is written to run on numbers too.
@@ -328,9 +346,9 @@ def _store(rec, RQ, RE, RP, m, col, cur, l, energy, phase):
 def _lane_buffers(L, E):
     """Per-member scratch of a chunk: kinetic energy, forcing amplitude term, spring
     forces (4, E) of a single member, smallest stretch, potential energy, stage phase,
-    last good energy."""
+    last good energy, smallest element area."""
     return (np.empty(L), np.empty(L), np.empty((4, E)), np.empty(L), np.empty(L), np.empty(L),
-            np.zeros(L))
+            np.zeros(L), np.empty(L))
 
 
 @njit(inline="always", **_jit)
@@ -345,7 +363,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
     """n substeps of the fixed step h for members b0..b0+L-1."""
     Q, phase, step, status, fail_step, energy_ref, rhs_evals, _ = state
     amp, omega = drive
-    ei, ej, rest, irest, fixed_idx = net
+    ei, ej, rest, irest, fixed_idx, tri = net
     wv, wx, tc, _, fsal, _ = tableau
     partitioned = law == PARTITIONED
     n_steps, h, b, forcing, min_stretch, max_growth, every, _, _, _, _ = params
@@ -362,7 +380,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
     flat_prev = prev.reshape(size)
     flat_stages = stages.reshape((S, size))
     flat_acc = acc.reshape((S, size // 2))
-    kin, scratch, springs, min_lam, pot, sph, last_e = _lane_buffers(L, ei.shape[0])
+    kin, scratch, springs, min_lam, pot, sph, last_e, min_area = _lane_buffers(L, ei.shape[0])
     ph, lane_amp, lane_omega, alive = _lanes(phase, amp, omega, status, b0, L)
     prev_ph = ph.copy()
     n_alive = alive.sum()
@@ -380,6 +398,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
                 pot[l] = 0.0
             _derivative(law, True, cur, acc[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
                         min_lam, pot, scratch, springs)
+            _min_area(cur, tri, min_area)
         _kinetic(cur, flat_cur, kin)
         for l in range(L):
             if s == 0:
@@ -389,7 +408,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
                 last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
             if not alive[l]:
                 continue
-            code = _failure(kin[l] + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+            code = _failure(kin[l] + pot[l], min_lam[l], min_area[l], energy_ref[b0 + l], min_stretch, max_growth)
             if code == OK:
                 last_e[l] = kin[l] + pot[l]
                 continue
@@ -421,6 +440,7 @@ def _run_chunk(law, state, drive, net, tableau, params, records, b0, L):
                     pot[l] = 0.0
                 _derivative(law, True, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                             forcing, min_lam, pot, scratch, springs)
+                _min_area(stages[st], tri, min_area)
             else:
                 _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                             forcing, min_lam, pot, scratch, springs)
@@ -523,7 +543,7 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     """
     Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size = state
     amp, omega = drive
-    ei, ej, rest, irest, fixed_idx = net
+    ei, ej, rest, irest, fixed_idx, tri = net
     wv, wx, tc, te, _, exponent = tableau
     partitioned = law == PARTITIONED
     n_steps, dt, b, forcing, min_stretch, max_growth, every, _, _, rtol, atol = params
@@ -541,7 +561,7 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
     flat_trial = trial.reshape(size)
     flat_stages = stages.reshape((S, size))
     flat_acc = acc.reshape((S, size // 2))
-    kin, scratch, springs, min_lam, pot, sph, last_e = _lane_buffers(L, ei.shape[0])
+    kin, scratch, springs, min_lam, pot, sph, last_e, min_area = _lane_buffers(L, ei.shape[0])
     ph, lane_amp, lane_omega, alive = _lanes(phase, amp, omega, status, b0, L)
     errsum = np.empty(L)
     kept_ph = ph.copy()
@@ -560,12 +580,13 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
         pot[l] = 0.0
     _derivative(law, True, cur, acc[0], ph, lane_amp, ei, ej, rest, irest, fixed_idx, b, forcing,
                 min_lam, pot, scratch, springs)
+    _min_area(cur, tri, min_area)
     _kinetic(cur, flat_cur, kin)
     for l in range(L):
         e0 = kin[l] + pot[l]
         last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
         if alive[l]:
-            code = _failure(e0, min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+            code = _failure(e0, min_lam[l], min_area[l], energy_ref[b0 + l], min_stretch, max_growth)
             if code != OK:
                 alive[l] = False
                 status[b0 + l] = code
@@ -599,6 +620,7 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
                     pot[l] = 0.0
                 _derivative(law, True, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                             forcing, min_lam, pot, scratch, springs)
+                _min_area(stages[st], tri, min_area)
             else:
                 _derivative(law, False, stages[st], acc[st], sph, lane_amp, ei, ej, rest, irest, fixed_idx, b,
                             forcing, min_lam, pot, scratch, springs)
@@ -628,7 +650,7 @@ def _run_chunk_adaptive(law, state, drive, net, tableau, params, records, b0, L)
                     continue
                 code = STEP_SIZE
             else:
-                code = _failure(kin[l] + pot[l], min_lam[l], energy_ref[b0 + l], min_stretch, max_growth)
+                code = _failure(kin[l] + pot[l], min_lam[l], min_area[l], energy_ref[b0 + l], min_stretch, max_growth)
             if code != OK:
                 # Stop at the end of the last whole interval.
                 alive[l] = False
@@ -667,7 +689,7 @@ def _run_chunks(law, state, drive, net, tableau, params, records, first, last):
     """Chunks first..last-1 of the batch, one after the other (one thread's share).
 
     state = (Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size),
-    drive = (amp, omega), net = (ei, ej, rest, irest, fixed_idx), tableau = (a over b,
+    drive = (amp, omega), net = (ei, ej, rest, irest, fixed_idx, elements (3, T)), tableau = (a over b,
     a_x over b_x, c, b_err, fsal, error exponent), params = (n_steps, h, b′, forcing,
     min_stretch, max_growth, record_every, chunk, adaptive, rtol, atol), records = (rec,
     RQ, RE, RP).
@@ -802,6 +824,9 @@ class NumbaKernel(Kernel):
         self._rest = np.array(net.rest_lengths[order], dtype=float)
         self._irest = 1.0 / self._rest
         self._fixed = np.flatnonzero(net.fixed).astype(np.uint64)
+        # No elements, no fold test: the loop over them is empty.
+        tri = net.triangles if scene.stability.detect_folding else np.zeros((0, 3), np.int64)
+        self._tri = np.ascontiguousarray(tri.T, dtype=np.uint64)
         tab = self.tableau
         if tab.a_x is not None and scene.damping != "none":
             raise ValueError(f"integrator {tab.name!r}: the numba kernel runs partitioned methods without damping only")
@@ -832,7 +857,7 @@ class NumbaKernel(Kernel):
         n_chunks = -(-B // chunk)
         args = ((Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref, st.rhs_evals, st.step_size),
                 (np.ascontiguousarray(a), np.ascontiguousarray(omega)),
-                (self._ei, self._ej, self._rest, self._irest, self._fixed), self._tab,
+                (self._ei, self._ej, self._rest, self._irest, self._fixed, self._tri), self._tab,
                 (int(n_steps), float(sc.dt), float(sc.b), bool(sc.forcing), float(sc.stability.min_stretch),
                  float(self.energy_growth_bound), int(sc.record_every), int(chunk), bool(sc.adaptive),
                  float(sc.rtol), float(sc.atol)),

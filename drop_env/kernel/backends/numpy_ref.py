@@ -6,7 +6,7 @@ import numpy as np
 from ...physics.energy import total_energy
 from ...physics.forces import accelerations, spring_vectors
 from ..front import Kernel
-from ...physics.stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
 from ...physics.step_control import error_norm, step_factor
 from ...physics.tableaus import rk_step
 
@@ -20,12 +20,12 @@ class NumpyKernel(Kernel):
         _, dist = spring_vectors(x, net.edges)
         min_lam = (dist / net.rest_lengths).min(axis=1)
         energy = total_energy(x, v, net.edges, net.rest_lengths)
-        code = np.full(len(x), OK, np.int8)
-        finite = np.isfinite(min_lam) & np.isfinite(energy)
-        code[~finite] = NONFINITE
-        code[finite & (min_lam < stab.min_stretch)] = COMPRESSED
-        code[finite & (min_lam >= stab.min_stretch) & (energy - energy_ref > self.energy_growth_bound)] = ENERGY
-        return code, energy
+        min_area = np.full(len(x), np.inf)
+        if stab.detect_folding:
+            corners = [x[:, net.triangles[:, k]] for k in range(3)]
+            min_area = twice_signed_area(*(c[..., q] for c in corners for q in (0, 1))).min(axis=1)
+        code = failure_code(energy - energy_ref, min_lam, min_area, stab.min_stretch, self.energy_growth_bound)
+        return code.astype(np.int8), energy
 
     def _accel(self, a):
         """The right-hand side for members with forcing amplitudes ``a``."""

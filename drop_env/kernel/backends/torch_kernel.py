@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from ..front import Kernel
-from ...physics.stability import COMPRESSED, ENERGY, MIN_STEP_FRACTION, NONFINITE, OK, STEP_SIZE
+from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
 from ...physics.step_control import FAC_MAX, FAC_MIN, SAFETY
 from ...physics.tableaus import TWO_PI
 
@@ -155,6 +155,9 @@ class TorchKernel(Kernel):
         self._rest, self._inv_rest, self._rest2 = (torch.as_tensor(r, dtype=dt, device=dev)
                                                    for r in (rest, 1.0 / rest, rest * rest))
         self._fixed = torch.as_tensor(np.flatnonzero(net.fixed), device=dev)
+        self._corners = None
+        if self.scene.stability.detect_folding:
+            self._corners = torch.as_tensor(np.array(net.triangles.T.ravel()), device=dev)
         n, e = net.n_masses, net.n_springs
         if self.scatter == "matmul":
             inc = np.zeros((n, e))
@@ -249,16 +252,21 @@ class TorchKernel(Kernel):
         kin = 0.5 * (v * v).sum((0, 1))
         return (kin + pot).double(), lam
 
+    def _min_area(self, x):
+        """Smallest twice-signed area of the network's elements (B,), +inf without the
+        fold test."""
+        if self._corners is None:
+            return torch.full((x.shape[-1],), math.inf, dtype=x.dtype, device=x.device)
+        a, b, c = x.index_select(0, self._corners).view(3, -1, 2, x.shape[-1]).unbind(0)
+        return twice_signed_area(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c[:, 0], c[:, 1]).amin(0)
+
     def _check(self, x, v, energy_ref):
         """Status code (B,) int8 of each state and its energy: NumpyKernel._check."""
         stab = self.scene.stability
         energy, lam = self._energy(x, v)
-        min_lam = lam.amin(0)
-        finite = torch.isfinite(min_lam) & torch.isfinite(energy)
-        code = torch.where(energy - energy_ref > self._energy_bound, ENERGY, OK)
-        code = torch.where(min_lam < stab.min_stretch, COMPRESSED, code)
-        code = torch.where(finite, code, NONFINITE).to(torch.int8)
-        return code, energy
+        code = failure_code(energy - energy_ref, lam.amin(0), self._min_area(x), stab.min_stretch,
+                            self._energy_bound)
+        return code.to(torch.int8), energy
 
     def _weighted(self, base, h, weights, terms):
         """base + h Σ weights[j] terms[j] (tableaus._weighted), zero weights skipped, one
