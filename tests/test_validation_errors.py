@@ -75,13 +75,31 @@ def test_unknown_backend():
     (dict(layers=(2, 8)), r"layers\[0\]=2.*centre"),     # two masses cannot be the one fixed centre
     (dict(layers=(1, 2)), r"layers=\(1, 2\).*at least 3"),  # a 2-mass ring is a segment, not a ring
     (dict(layers=(1,)), r"layers=\(1,\).*fewer than 2"),   # a centre alone is no network
-    (dict(layers=(1, 8.5)), r"integers"),
     (dict(rule="sparse", edges=((0, 1),)), r"rule='custom'"),
     (dict(rule="custom"), r"rule='custom' needs edges"),
 ])
 def test_layers_and_rules_that_cannot_form_a_network(kwargs, match):
     with pytest.raises(ValueError, match=match):
         NetworkSpec(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(layers=(1, 8.5)), r"layers=\(1, 8\.5\) must hold integers"),
+    (dict(layers=(1, True)), r"must hold integers"),
+    (dict(layers=8), r"layers=8 must be a sequence"),
+    (dict(rule="custom", layers=(1, 4), edges=((0.5, 1.7),)), r"edge \(0\.5, 1\.7\) must be a pair of integer"),
+    (dict(rule="custom", layers=(1, 4), edges=((0, 1.0),)), r"edge \(0, 1\.0\)"),
+    (dict(rule="custom", layers=(1, 4), edges=((0, True),)), r"edge \(0, True\)"),
+])
+def test_network_numbers_of_the_wrong_type(kwargs, match):
+    with pytest.raises(TypeError, match=match):
+        NetworkSpec(**kwargs)
+
+
+def test_network_takes_numpy_integers():
+    spec = NetworkSpec(rule="custom", layers=(1, np.int64(4)), edges=np.array([[0, 1], [0, 2], [1, 2]]))
+    assert spec.layers == (1, 4) and spec.edges == ((0, 1), (0, 2), (1, 2))
+    assert all(type(i) is int for e in spec.edges for i in e) and type(spec.layers[1]) is int
 
 
 SQUARE = ((0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1))
@@ -93,6 +111,7 @@ SQUARE = ((0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1))
     ((2, 1), r"edge \(2, 1\) appears twice"),
     ((3, 3), r"edge \(3, 3\) joins a mass to itself"),
     ((1, 2, 3), r"is not a pair"),
+    ("01", r"is not a pair"),
 ])
 def test_bad_custom_edges(extra, match):
     with pytest.raises(ValueError, match=match):

@@ -2,17 +2,19 @@
 
 The environments, the vector environments and the SB3 adapter all take these keywords;
 :class:`EnvConfig` is the one place that checks them, so a bad value raises the same
-``ValueError`` whichever way the environment was made.
+``ValueError`` (``TypeError`` for a value of the wrong type) whichever way the environment
+was made.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 
 from ..network.spec import NetworkSpec
 from ..kernel.backends import BACKENDS
 from ..physics.stability import Stability
 from ..scene import Scene
+from .checks import flag, integer, real
 
 OBS_MODES = ("features", "full")
 
@@ -22,31 +24,13 @@ A_RANGE = (0.0, 8.0)
 F_RANGE = (1.0, 2.0)
 
 
-def _number(name: str, value, *, low=None, high=None, low_open=False, hint: str = "") -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and low is not None:
-        ok = value > low if low_open else value >= low
-    if ok and high is not None:
-        ok = value <= high
-    if not ok:
-        rng = f"{'(' if low_open else '['}{low}, {high if high is not None else 'inf'}]"
-        raise ValueError(f"{name}={value!r} must be a finite number in {rng}; {hint}")
-    return float(value)
-
-
-def _int(name: str, value, *, low: int, hint: str = "") -> int:
-    if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
-        raise ValueError(f"{name}={value!r} must be an integer >= {low}; {hint}")
-    return value
-
-
 def _range(name: str, value, low: float, hint: str) -> tuple[float, float]:
     try:
         lo, hi = value
     except (TypeError, ValueError):
         raise ValueError(f"{name}={value!r} must be a pair (min, max); {hint}") from None
-    lo = _number(f"{name}[0]", lo, low=low, hint=hint)
-    hi = _number(f"{name}[1]", hi, low=low, hint=hint)
+    lo = real(f"{name}[0]", lo, low=low, hint=hint)
+    hi = real(f"{name}[1]", hi, low=low, hint=hint)
     if hi < lo:
         raise ValueError(f"{name}={value!r} has max < min; {hint}")
     return (lo, hi)
@@ -106,19 +90,31 @@ class EnvConfig:
     render_size: tuple[int, int] = (400, 400)
 
     def __post_init__(self):
-        _number("perturbation", self.perturbation, low=0.0, hint="e.g. 0.01 (rest lengths)")
-        _number("control_interval", self.control_interval, low=0.0, low_open=True,
-                hint="simulated time per action, e.g. 0.5")
-        _int("sample_every", self.sample_every, low=1, hint="substeps between reward samples, e.g. 10")
-        # The Scene and the NetworkSpec check their own fields; building them here makes a
-        # bad physical option fail at construction, before any kernel is compiled.
-        self.scene  # noqa: B018
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        # Numbers are stored as plain floats and ints whatever type they came as (numpy
+        # scalars included); the Scene checks the ranges of its own fields.
+        for name in ("b", "dt", "rtol", "atol"):
+            put(name, real(name, getattr(self, name), hint=f"e.g. {getattr(EnvConfig, name)}"))
+        put("adaptive", flag("adaptive", self.adaptive))
+        put("perturbation", real("perturbation", self.perturbation, low=0.0, hint="e.g. 0.01 (rest lengths)"))
+        put("control_interval", real("control_interval", self.control_interval, low=0.0, low_open=True,
+                                     hint="simulated time per action, e.g. 0.5"))
+        put("sample_every", integer("sample_every", self.sample_every, low=1,
+                                    hint="substeps between reward samples, e.g. 10"))
+        if not isinstance(self.stability, Stability):
+            raise TypeError(f"stability={self.stability!r} must be a drop_env.Stability, e.g. Stability(min_stretch=0.05)")
+        # Building the scene (and with it the NetworkSpec) checks the physical options now,
+        # before any kernel is compiled; the network's canonical form is what is stored.
+        put("layers", self.scene.network.layers)
+        put("edges", self.scene.network.edges)
         if self.n_substeps % self.sample_every:
             raise ValueError(
                 f"control_interval={self.control_interval} is {self.n_substeps} substeps of dt={self.dt}, "
                 f"not a multiple of sample_every={self.sample_every}; change one of them")
-        object.__setattr__(self, "a_range", _range("a_range", self.a_range, 0.0, "forcing amplitudes a′ >= 0, e.g. (0.0, 8.0)"))
-        object.__setattr__(self, "f_range", _range("f_range", self.f_range, 0.0, "forcing frequencies f′ >= 0, e.g. (1.0, 2.0)"))
+        put("a_range", _range("a_range", self.a_range, 0.0, "forcing amplitudes a′ >= 0, e.g. (0.0, 8.0)"))
+        put("f_range", _range("f_range", self.f_range, 0.0, "forcing frequencies f′ >= 0, e.g. (1.0, 2.0)"))
         # Stroboscopic sampling finds a forcing period by the phase wrapping between two
         # samples; that needs less than half a period between samples.
         if self.f_range[1] * self.dt * self.sample_every >= 0.5:
@@ -127,24 +123,27 @@ class EnvConfig:
                 "samples would be half a forcing period apart or more; lower sample_every or dt")
         if self.obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {self.obs_mode!r}; use one of {OBS_MODES}")
-        _number("control_cost", self.control_cost, low=0.0, hint="e.g. 0.0 (off) or 0.1")
-        _number("instability_penalty", self.instability_penalty, low=0.0, hint="e.g. 10.0")
+        put("control_cost", real("control_cost", self.control_cost, low=0.0, hint="e.g. 0.0 (off) or 0.1"))
+        put("instability_penalty", real("instability_penalty", self.instability_penalty, low=0.0, hint="e.g. 10.0"))
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown backend {self.backend!r}; use one of {BACKENDS}")
         try:
-            w, h = (int(v) for v in self.render_size)
+            w, h = self.render_size
         except (TypeError, ValueError):
             raise ValueError(f"render_size={self.render_size!r} must be (width, height), e.g. (400, 400)") from None
-        object.__setattr__(self, "render_size", (w, h))
+        put("render_size", (integer("render_size[0]", w, low=1, hint="pixels, e.g. (400, 400)"),
+                            integer("render_size[1]", h, low=1, hint="pixels, e.g. (400, 400)")))
 
     @property
     def network_spec(self) -> NetworkSpec:
-        return NetworkSpec(rule=self.rule, layers=tuple(self.layers), edges=self.edges)
+        return self.scene.network
 
-    @property
+    @cached_property
     def scene(self) -> Scene:
-        """The scene of one control interval: positions and phase, every ``sample_every``."""
-        return Scene(network=self.network_spec, damping=self.damping, b=self.b, forcing=True,
+        """The scene of one control interval: positions and phase, every ``sample_every``
+        (built once: the config is frozen)."""
+        return Scene(network=NetworkSpec(rule=self.rule, layers=tuple(self.layers), edges=self.edges),
+                     damping=self.damping, b=self.b, forcing=True,
                      integrator=self.integrator, dt=self.dt, adaptive=self.adaptive, rtol=self.rtol,
                      atol=self.atol, start=self.start,
                      record=("positions", "phase"), record_every=self.sample_every,

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..observables import radii
 from ..network.network import Network
+from .checks import integer, real, ring_index
 from .strobe import StrobeBuffer
 
 CANDIDATE_RATIOS = (1, 2, 4, 8)
@@ -64,18 +65,18 @@ class LockingTask:
     default_sample_every = 10  # substeps between reward samples unless sample_every is given
 
     def __post_init__(self):
-        if not (isinstance(self.target_ratio, int) and not isinstance(self.target_ratio, bool) and self.target_ratio >= 1):
-            raise ValueError(f"target_ratio={self.target_ratio!r} must be an integer >= 1, e.g. 2 (one of {CANDIDATE_RATIOS})")
-        if not (isinstance(self.lock_periods, int) and not isinstance(self.lock_periods, bool)
-                and self.lock_periods > self.target_ratio):
-            raise ValueError(f"lock_periods={self.lock_periods!r} must be an integer > target_ratio={self.target_ratio}, "
-                             "e.g. 16, so that the window holds a pair of strobes q periods apart")
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        put("target_ratio", integer("target_ratio", self.target_ratio, low=1,
+                                    hint=f"e.g. 2 (one of {CANDIDATE_RATIOS})"))
+        put("lock_periods", integer("lock_periods", self.lock_periods, low=self.target_ratio + 1,
+                                    hint=f"more than target_ratio={self.target_ratio}, e.g. 16, so that "
+                                         "the window holds a pair of strobes q periods apart"))
         for name in ("lock_tolerance", "response_floor"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}={v!r} must be a positive number (default {getattr(LockingTask, name)})")
-        if not isinstance(self.layer, int) or isinstance(self.layer, bool) or self.layer == 0:
-            raise ValueError(f"layer={self.layer!r} must be a ring index (1 = innermost, -1 = outermost), not 0 (the centre)")
+            put(name, real(name, getattr(self, name), low=0.0, low_open=True,
+                           hint=f"a positive number (default {getattr(LockingTask, name)})"))
+        put("layer", ring_index(self.layer))
 
     def bind(self, network: Network, equilibrium: np.ndarray, config) -> "_LockingRun":
         """The task for ``network`` run under ``config`` (an EnvConfig)."""

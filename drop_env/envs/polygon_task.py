@@ -7,6 +7,7 @@ import numpy as np
 
 from ..observables import polygon_modes, radii
 from ..network.network import Network
+from .checks import integer, real, ring_index
 
 
 @dataclass(frozen=True)
@@ -28,12 +29,10 @@ class PolygonTask:
     default_sample_every = 50  # substeps between reward samples unless sample_every is given
 
     def __post_init__(self):
-        if not (isinstance(self.target_lobes, int) and not isinstance(self.target_lobes, bool) and self.target_lobes >= 1):
-            raise ValueError(f"target_lobes={self.target_lobes!r} must be an integer >= 1, e.g. 4")
-        if not isinstance(self.layer, int) or isinstance(self.layer, bool) or self.layer == 0:
-            raise ValueError(f"layer={self.layer!r} must be a ring index (1 = innermost, -1 = outermost), not 0 (the centre)")
-        if not (np.isfinite(self.deform_floor) and self.deform_floor > 0):
-            raise ValueError(f"deform_floor={self.deform_floor!r} must be a positive number, e.g. 0.01")
+        object.__setattr__(self, "target_lobes", integer("target_lobes", self.target_lobes, low=1, hint="e.g. 4"))
+        object.__setattr__(self, "layer", ring_index(self.layer))
+        object.__setattr__(self, "deform_floor", real("deform_floor", self.deform_floor, low=0.0, low_open=True,
+                                                      hint="a deformation in rest lengths, e.g. 0.01"))
 
     def bind(self, network: Network, equilibrium: np.ndarray, config=None) -> "_PolygonRun":
         """The task for ``network``; deviations are measured from ``equilibrium``."""

@@ -1,9 +1,15 @@
 """What a scene says about its network: a rule name and layer counts, or an edge list."""
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 from .rules import RULES
+
+
+def _index(value) -> bool:
+    """An integer mass index (numpy integers too), not a bool or a float."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -24,13 +30,16 @@ class NetworkSpec:
     edges: tuple[tuple[int, int], ...] | None = None
 
     def __post_init__(self):
-        layers = tuple(self.layers)
+        try:
+            layers = tuple(self.layers)
+        except TypeError:
+            raise TypeError(f"layers={self.layers!r} must be a sequence of mass counts, e.g. (1, 8, 16, 24)") from None
+        if not all(_index(n) for n in layers):
+            raise TypeError(f"layers={layers} must hold integers, e.g. (1, 8, 16, 24)")
+        layers = tuple(int(n) for n in layers)
         object.__setattr__(self, "layers", layers)
         if len(layers) < 2:
             raise ValueError(f"layers={layers} has fewer than 2 layers; give the centre and at least one ring, e.g. (1, 8)")
-        for n in layers:
-            if not isinstance(n, (int,)) or isinstance(n, bool):
-                raise ValueError(f"layers={layers} must hold integers, e.g. (1, 8, 16, 24)")
         if layers[0] != 1:
             raise ValueError(f"layers[0]={layers[0]}: the first layer is the fixed centre mass and must be 1")
         bad = [n for n in layers[1:] if n < 3]
@@ -42,8 +51,10 @@ class NetworkSpec:
             n_mass = sum(layers)
             seen = set()
             for e in self.edges:
-                if len(e) != 2:
+                if isinstance(e, (str, bytes)) or not hasattr(e, "__len__") or len(e) != 2:
                     raise ValueError(f"edge {e!r} is not a pair (i, j)")
+                if not (_index(e[0]) and _index(e[1])):
+                    raise TypeError(f"edge {e!r} must be a pair of integer mass indices, e.g. (0, 1)")
                 i, j = int(e[0]), int(e[1])
                 if not (0 <= i < n_mass and 0 <= j < n_mass):
                     raise ValueError(f"edge {e!r} names a mass outside 0..{n_mass - 1} (layers={layers})")
