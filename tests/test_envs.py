@@ -212,3 +212,147 @@ def test_render_fps_follows_the_control_interval():
     assert DropPolygonEnv(control_interval=0.1).metadata["render_fps"] == 10
     assert DropPolygonEnv(control_interval=4.0).metadata["render_fps"] == 1
     assert DropPolygonEnv.metadata["render_fps"] == 2  # the class default is the registered setting
+
+
+def test_reset_restores_every_state_field_bitwise_with_adaptive_stepping():
+    """A used env reset with a seed is bitwise a fresh one seeded alike, the adaptive
+    integrator's carried step size and the force-evaluation count included."""
+    kw = dict(integrator="dopri5", adaptive=True, dt=0.05, rtol=1e-10, sample_every=2, backend="numpy")
+    actions = np.random.default_rng(3).uniform(-1, 1, (40, 2)).astype(np.float32)
+    used = DropPolygonEnv(**kw)
+    rollout(used, 5, actions[:7])
+    fresh = DropPolygonEnv(**kw)
+    o_used, r_used = rollout(used, 123, actions)
+    o_fresh, r_fresh = rollout(fresh, 123, actions)
+    assert o_used.tobytes() == o_fresh.tobytes() and r_used.tobytes() == r_fresh.tobytes()
+    from dataclasses import fields
+
+    for f in fields(type(used.core.state)):
+        a, b = getattr(used.core.state, f.name), getattr(fresh.core.state, f.name)
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f.name
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_closed_env_refuses_step_and_reset(env_id):
+    from gymnasium.error import ClosedEnvironmentError
+
+    env = gym.make(env_id, **FAST)
+    env.reset(seed=0)
+    env.close()
+    env.close()  # closing twice is allowed
+    with pytest.raises(ClosedEnvironmentError, match="closed"):
+        env.step(np.zeros(2, np.float32))
+    with pytest.raises(ClosedEnvironmentError, match="closed"):
+        env.reset(seed=0)
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", **FAST)
+    venv.reset(seed=0)
+    venv.close()
+    with pytest.raises(ClosedEnvironmentError, match="closed"):
+        venv.step(np.zeros((2, 2), np.float32))
+    with pytest.raises(ClosedEnvironmentError, match="closed"):
+        venv.reset()
+
+
+def test_copy_is_independent_of_the_original():
+    import copy
+
+    for env in (DropLockingEnv(**FAST),
+                gym.make_vec(IDS[1], num_envs=2, vectorization_mode="vector_entry_point", **FAST)):
+        vector = hasattr(env, "num_envs")
+        u = np.full((2, 2) if vector else (2,), 0.5, np.float32)
+        env.reset(seed=1)
+        env.step(u)
+        twin = copy.copy(env)
+        before = env.core.state.positions.copy()
+        o_twin = twin.step(u)[0]
+        assert np.array_equal(env.core.state.positions, before)  # the copy stepped alone
+        assert env.step(u)[0].tobytes() == o_twin.tobytes()  # and as the original would
+
+
+def test_pickled_env_carries_no_compiled_code():
+    """An unpickled env rebuilds its kernel from the config: a numba dispatcher pickled by
+    value would be compiled again, without the cache, in the process that loads it (what
+    made resumed trainings slow)."""
+    from numba.core.dispatcher import Dispatcher
+
+    found = []
+
+    class Spy(pickle.Pickler):
+        def reducer_override(self, obj):
+            if isinstance(obj, Dispatcher):
+                found.append(obj)
+            return NotImplemented
+
+    env = gym.make(IDS[1], **FAST)
+    env.reset(seed=0)
+    import io
+
+    Spy(io.BytesIO()).dump(env)
+    assert found == []
+    twin = pickle.loads(pickle.dumps(env))
+    assert type(twin.unwrapped.core.kernel) is type(env.unwrapped.core.kernel)
+    assert twin.unwrapped.core.kernel.scene == env.unwrapped.core.config.scene
+
+
+@pytest.mark.parametrize("action, error, match", [
+    (np.array([0.5 + 1j, 0.0]), TypeError, r"dtype complex128; give real numbers"),
+    (np.array(["a", "b"]), TypeError, r"dtype <U1; give real numbers"),
+    (np.array([True, False]), TypeError, r"dtype bool"),
+])
+def test_actions_of_the_wrong_type_raise(action, error, match):
+    import warnings
+
+    env = DropPolygonEnv(**FAST)
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning on the way
+        with pytest.raises(error, match=match):
+            env.step(action)
+
+
+def test_numpy_scalars_are_accepted_as_numbers():
+    env = DropPolygonEnv(target_lobes=np.int64(4), dt=np.float64(1e-3), control_interval=np.float32(0.125),
+                         sample_every=np.int32(25), perturbation=np.float64(0.02), a_range=(np.int64(0), np.float32(6)),
+                         layers=(1, np.int64(8), 16, 24), render_size=(np.int64(64), 64))
+    assert env.core.task.task.target_lobes == 4 and type(env.core.task.task.target_lobes) is int
+    cfg = env.core.config
+    assert (type(cfg.control_interval), type(cfg.sample_every), cfg.a_range, cfg.layers) == (float, int, (0.0, 6.0),
+                                                                                            (1, 8, 16, 24))
+    env.reset(seed=np.int64(3))
+    assert DropLockingEnv(target_ratio=np.int64(2), lock_periods=np.uint8(16), **FAST).core.task.task.target_ratio == 2
+    venv = gym.make_vec(IDS[0], num_envs=np.int64(2), vectorization_mode="vector_entry_point",
+                        max_episode_steps=np.int64(3), **FAST)
+    assert venv.num_envs == 2 and venv.action_space.shape == (2, 2)
+
+
+@pytest.mark.parametrize("cls, kwargs, error, match", [
+    (DropPolygonEnv, dict(deform_floor="x"), TypeError, r"deform_floor='x' must be a real number"),
+    (DropPolygonEnv, dict(target_lobes=4.0), TypeError, r"target_lobes=4\.0 must be an integer"),
+    (DropPolygonEnv, dict(target_lobes=True), TypeError, r"target_lobes=True must be an integer"),
+    (DropPolygonEnv, dict(perturbation="0.1"), TypeError, r"perturbation='0\.1' must be a real number"),
+    (DropPolygonEnv, dict(control_cost=np.nan), ValueError, r"control_cost=nan must be a finite number"),
+    (DropPolygonEnv, dict(adaptive="yes"), TypeError, r"adaptive='yes' must be True or False"),
+    (DropPolygonEnv, dict(stability=0.1), TypeError, r"stability=0\.1 must be a drop_env\.Stability"),
+    (DropPolygonEnv, dict(render_size=(64.5, 64)), TypeError, r"render_size\[0\]=64\.5 must be an integer"),
+    (DropLockingEnv, dict(lock_tolerance="tight"), TypeError, r"lock_tolerance='tight' must be a real number"),
+    (DropLockingEnv, dict(layer=1.0), TypeError, r"layer=1\.0 must be an integer"),
+])
+def test_keywords_of_the_wrong_type_name_the_value(cls, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        cls(**kwargs)
+
+
+def test_bad_seed_and_num_envs_name_the_value():
+    env = DropPolygonEnv(**FAST)
+    with pytest.raises(TypeError, match=r"seed=1\.5 must be an integer"):
+        env.reset(seed=1.5)
+    with pytest.raises(TypeError, match=r"num_envs=2\.0 must be an integer"):
+        gym.make_vec(IDS[0], num_envs=2.0, vectorization_mode="vector_entry_point", **FAST)
+
+
+def test_config_builds_its_scene_once():
+    from drop_env.envs.config import EnvConfig
+
+    cfg = EnvConfig()
+    assert cfg.scene is cfg.scene
+    assert pickle.loads(pickle.dumps(cfg)) == cfg

@@ -2,13 +2,17 @@
 single-env shell around a B = 1 core, and the vector-env shell around a B = n core."""
 from __future__ import annotations
 
+import copy
 import warnings
+from collections.abc import Sequence
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .checks import integer
+from .checks import seed as check_seed
 from .config import EnvConfig, split_kwargs
 from .core import DropCore
 
@@ -57,7 +61,8 @@ class DropEnv(gym.Env):
         return self.core.network
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        self.core.check_open()
+        super().reset(seed=check_seed(seed))
         # The member draws its perturbation from the env's own RNG, so Gymnasium's seeding
         # rules (reset(seed) reseeds, reset() continues) hold as for any env.
         self.core.rngs[0] = self.np_random
@@ -103,11 +108,14 @@ class DropEnv(gym.Env):
         plt.pause(1.0 / self.metadata["render_fps"])
 
     def close(self):
+        """Close the window (if any) and release the kernel; step and reset then raise
+        ``gymnasium.error.ClosedEnvironmentError``. Closing twice is allowed."""
         if self._figure:
             import matplotlib.pyplot as plt
 
             plt.close(self._figure)
         self._figure = None
+        self.core.close()
 
     def __getstate__(self):
         # A window cannot travel to a subprocess; the physics can.
@@ -116,76 +124,165 @@ class DropEnv(gym.Env):
         state.pop("_image", None)
         return state
 
+    def __copy__(self):
+        # A shallow copy would share the physics core: stepping it would advance this env.
+        return copy.deepcopy(self)
+
 
 class DropVectorEnv(VectorEnv):
     """n drop environments stepped together in one kernel call per step.
 
-    Autoreset is SAME_STEP: a member whose episode ended is reset within the same
-    ``step``; the returned observation is its first one of the next episode, and
-    ``info["final_obs"]`` / ``info["final_info"]`` (masked by ``info["_final_obs"]``)
-    hold its last observation and the step's info arrays. Time limits are applied here
-    (``max_episode_steps``), since no TimeLimit wrapper sits around a vector env.
+    ``autoreset_mode`` (an :class:`gymnasium.vector.AutoresetMode` or its value) says what
+    happens to a member whose episode ended, as in Gymnasium's own vector envs:
+
+    - ``NEXT_STEP`` (default, Gymnasium's): the next ``step`` resets it (its action is
+      ignored) and returns its first observation, reward 0 and both flags False.
+    - ``SAME_STEP`` (what stable-baselines3 expects, :mod:`drop_env.envs.sb3`): it is reset
+      within the same ``step``; the returned observation is its first one of the next
+      episode, and ``info["final_obs"]`` / ``info["final_info"]`` (masked by
+      ``info["_final_obs"]`` / ``info["_final_info"]``) hold its last observation and info.
+    - ``DISABLED``: nothing is reset; reset the ended members with
+      ``reset(options={"reset_mask": mask})`` before stepping them again.
+
+    Every info entry ``key`` comes with a mask ``info["_key"]`` saying which members have
+    it: a member reset in this step has its reset info (none), so its slots hold 0 (None
+    for strings). Time limits are applied here (``max_episode_steps``), since no
+    TimeLimit wrapper sits around a vector env.
     """
 
     task_class: type = None
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2, "autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
-                 render_mode: str | None = None, **kwargs):
+                 render_mode: str | None = None, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+                 **kwargs):
         _check_render_mode(render_mode, self.metadata["render_modes"])
-        if max_episode_steps is not None and not (isinstance(max_episode_steps, int) and max_episode_steps >= 1):
-            raise ValueError(f"max_episode_steps={max_episode_steps!r} must be None or an integer >= 1")
+        if max_episode_steps is not None:
+            max_episode_steps = integer("max_episode_steps", max_episode_steps, low=1, hint="or None (no limit)")
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.core = make_core(self.task_class, num_envs, kwargs)
-        self.num_envs = num_envs
+        self.num_envs = self.core.batch
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        self.metadata = {**type(self).metadata, "render_fps": self.core.config.render_fps}
+        self.metadata = {**type(self).metadata, "render_fps": self.core.config.render_fps,
+                         "autoreset_mode": self.autoreset_mode}
         self.single_action_space = self.core.action_space
         self.single_observation_space = self.core.observation_space
-        self.action_space = batch_space(self.single_action_space, num_envs)
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._ended = np.zeros(self.num_envs, bool)  # members whose episode ended at the last step
 
     @property
     def network(self):
         return self.core.network
 
-    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
-        """Reset all members (or those of ``options["reset_mask"]``); ``seed`` is an int s
-        (member i gets s + i, as in Gymnasium's sync vector env) or a list, one per member."""
-        super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict | None = None):
+        """Reset all members (or those of ``options["reset_mask"]``, a boolean array);
+        ``seed`` is an int s (member i gets s + i, as in Gymnasium's sync vector env) or a
+        list, one per member (None: unseeded)."""
+        self.core.check_open()
         n = self.num_envs
-        mask = np.ones(n, bool) if not options or "reset_mask" not in options else np.asarray(options["reset_mask"], bool)
-        if mask.shape != (n,):
-            raise ValueError(f"options['reset_mask'] has shape {mask.shape}; expected ({n},)")
-        if seed is not None:
-            seeds = [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed has {len(seeds)} entries; give one per env ({n}) or a single int")
-            index = np.nonzero(mask)[0]
+        seeds = _member_seeds(seed, n)
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options={options!r} must be a dict or None, e.g. {{'reset_mask': mask}}")
+        mask = np.ones(n, bool)
+        if options and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (n,):
+                raise ValueError(f"options['reset_mask'] has shape {mask.shape}; expected ({n},)")
+            if mask.dtype != bool:
+                raise TypeError(f"options['reset_mask'] has dtype {mask.dtype}; give a boolean array of shape ({n},)")
+        super().reset(seed=None if seeds is None or _is_sequence(seed) else seeds[0])
+        index = np.nonzero(mask)[0]
+        if seeds is not None:
             self.core.seed(index, [seeds[i] for i in index])
-        self.core.reset(np.nonzero(mask)[0])
+        self.core.reset(index)
+        self._ended[index] = False
         return self.core.observe(), {}
 
     def step(self, actions):
+        pending = np.nonzero(self._ended)[0]
+        if len(pending) and self.autoreset_mode is AutoresetMode.DISABLED:
+            raise ValueError(f"members {pending.tolist()} ended at the last step; with autoreset_mode=DISABLED "
+                             "reset them first: env.reset(options={'reset_mask': mask})")
         obs, reward, terminated, info = self.core.step(actions)
         if self.max_episode_steps is None:
             truncated = np.zeros(self.num_envs, bool)
         else:
             truncated = (self.core.elapsed >= self.max_episode_steps) & ~terminated
         done = terminated | truncated
-        if done.any():
+        has_info = np.ones(self.num_envs, bool)
+        extra = {}
+        if self.autoreset_mode is AutoresetMode.NEXT_STEP and len(pending):
+            # this step's interval of those members is discarded: they start afresh
+            self.core.reset(pending)
+            obs[pending] = self.core.observe(pending)
+            reward[pending] = 0.0
+            terminated[pending] = truncated[pending] = done[pending] = False
+            has_info[pending] = False
+        elif self.autoreset_mode is AutoresetMode.SAME_STEP and done.any():
             index = np.nonzero(done)[0]
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in index:
                 final_obs[i] = obs[i].copy()  # obs[i] is overwritten by the reset below
-            info = {**info, "final_obs": final_obs, "_final_obs": done,
-                    "final_info": dict(info), "_final_info": done}
+            extra = {"final_obs": final_obs, "_final_obs": done.copy(),
+                     "final_info": _masked(info, done), "_final_info": done.copy()}
             self.core.reset(index)
             obs[index] = self.core.observe(index)
-        return obs, reward, terminated, truncated, info
+            has_info[index] = False
+        self._ended = done.copy()
+        return obs, reward, terminated, truncated, {**_masked(info, has_info), **extra}
 
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() was called without a render_mode; make the env with render_mode='rgb_array'")
             return None
         return tuple(self.core.frame(i) for i in range(self.num_envs))
+
+    def close_extras(self, **kwargs) -> None:
+        self.core.close()
+
+    def __copy__(self):
+        # A shallow copy would share the physics core: stepping it would advance this env.
+        return copy.deepcopy(self)
+
+
+def _autoreset_mode(value) -> AutoresetMode:
+    if isinstance(value, AutoresetMode):
+        return value
+    for mode in AutoresetMode:
+        if value in (mode.value, mode.name):
+            return mode
+    raise ValueError(f"autoreset_mode={value!r} is not one of {[m.name for m in AutoresetMode]} "
+                     "(gymnasium.vector.AutoresetMode)")
+
+
+def _member_seeds(seed, n: int) -> list | None:
+    """One seed (None or an int >= 0) per member from an int s (s, s+1, ...) or a list."""
+    if seed is None:
+        return None
+    if not _is_sequence(seed):
+        s = check_seed(seed)  # an int, or a TypeError naming what was given
+        return [s + i for i in range(n)]
+    seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+    if len(seeds) != n:
+        raise ValueError(f"seed has {len(seeds)} entries; give one per env ({n}) or a single int")
+    return seeds
+
+
+def _is_sequence(value) -> bool:
+    return isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes))
+
+
+def _masked(info: dict, has: np.ndarray) -> dict:
+    """The info arrays with their ``_key`` masks; members without an entry get 0 (None
+    for strings), and an entry no member has is left out, as Gymnasium's vector envs do."""
+    if not has.any():
+        return {}
+    out = {}
+    for key, value in info.items():
+        if not has.all():
+            value = value.copy()
+            value[~has] = None if value.dtype == object else 0
+        out[key], out[f"_{key}"] = value, has.copy()
+    return out

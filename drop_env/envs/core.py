@@ -7,12 +7,17 @@ Per step the core does a fixed number of vectorised numpy calls, independent of 
 """
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.utils import seeding
 
 from ..observables import polygon_modes, radii
 from ..kernel import build_kernel
+from ..physics.state import State
+from .checks import integer
 from .config import EnvConfig
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)
@@ -23,9 +28,9 @@ class DropCore:
 
     def __init__(self, config: EnvConfig, task, batch: int):
         """``task``: a PolygonTask or LockingTask (anything with ``bind``)."""
-        if not isinstance(batch, int) or batch < 1:
-            raise ValueError(f"num_envs={batch!r} must be an integer >= 1")
+        batch = integer("num_envs", batch, low=1, hint="the number of members, e.g. 16")
         self.config, self.batch = config, batch
+        self.closed = False
         self.kernel = build_kernel(config.scene, backend=config.backend)
         self.network = net = self.kernel.network
         self.equilibrium = np.array(self.kernel.start_positions)  # relaxing is costly: once
@@ -45,6 +50,29 @@ class DropCore:
         self.f = np.zeros(batch)
         self.elapsed = np.zeros(batch, np.int64)
         self.task.reset(batch, np.arange(batch), self.state)
+
+    # -- pickling and closing -----------------------------------------------------------
+    def __getstate__(self):
+        # The kernel is a function of the config and may hold compiled code (numba
+        # dispatchers, torch devices) that pickles by value and would be compiled again,
+        # without numba's cache, in the process that unpickles it: it is rebuilt instead.
+        state = self.__dict__.copy()
+        state["kernel"] = None
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if not self.closed:
+            self.kernel = build_kernel(self.config.scene, backend=self.config.backend)
+
+    def close(self) -> None:
+        """Release the kernel; stepping or resetting afterwards raises."""
+        self.closed = True
+        self.kernel = None
+
+    def check_open(self) -> None:
+        if self.closed:
+            raise ClosedEnvironmentError("this drop environment was closed; make a new one to step or reset it")
 
     # -- observation ------------------------------------------------------------------
     def _obs_size(self) -> int:
@@ -82,6 +110,7 @@ class DropCore:
     def reset(self, index: np.ndarray) -> None:
         """Members ``index`` start again at the equilibrium, displaced by a fresh draw from
         their own RNG, at phase 0 with the forcing off until the first action."""
+        self.check_open()
         index = np.asarray(index, dtype=np.int64)
         if len(index) == 0:
             return
@@ -89,8 +118,12 @@ class DropCore:
         fresh = [self.kernel.initial_state(1, perturbation=p, rng=self.rngs[i], positions=self.equilibrium)
                  for i in index]
         st = self.state
-        for name in ("positions", "velocities", "phase", "step", "status", "fail_step", "energy_ref"):
-            getattr(st, name)[index] = np.concatenate([getattr(s, name) for s in fresh])
+        # Every per-member field of the State, whatever fields it has: a reset member is
+        # bitwise a fresh one (the adaptive step size and the cost counter included).
+        for f in fields(State):
+            value = getattr(st, f.name)
+            if isinstance(value, np.ndarray):
+                value[index] = np.concatenate([getattr(s, f.name) for s in fresh])
         self.a[index] = 0.0
         self.f[index] = 0.0
         self.elapsed[index] = 0
@@ -98,7 +131,11 @@ class DropCore:
 
     def map_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """Check actions (B, 2), clip them to [-1, 1] and map them linearly to a′ and f′."""
-        u = np.asarray(actions, dtype=float)
+        u = np.asarray(actions)
+        if u.dtype.kind not in "iuf":
+            raise TypeError(f"action {u.tolist()!r} has dtype {u.dtype}; give real numbers in [-1, 1] "
+                            "(a float array, e.g. np.float32)")
+        u = u.astype(float)
         if u.shape != (self.batch, 2):
             want = "(2,)" if self.batch == 1 else f"({self.batch}, 2)"
             raise ValueError(f"action has shape {np.shape(actions)}; expected {want} (a′ and f′ in [-1, 1])")
@@ -110,7 +147,9 @@ class DropCore:
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """Hold the actions for one control interval in ONE kernel call; returns the
-        observations, rewards, terminations (blow-ups) and the info arrays of all B."""
+        observations, rewards, terminations (blow-ups) and the info arrays of all B: new
+        arrays each step, never views of the core's own, which later steps and resets change."""
+        self.check_open()
         a, f = self.map_actions(actions)
         was_alive = self.state.alive
         roll = self.kernel.advance(self.state, self.config.n_substeps, a, f)
@@ -133,8 +172,8 @@ class DropCore:
             "reward_task": score,
             "reward_control": -control,
             "reward_instability": -penalty,
-            "a": a,
-            "f": f,
+            "a": a.copy(),
+            "f": f.copy(),
             "time": self.state.time,
             "instability": instability,
         })
