@@ -1,13 +1,13 @@
 """Train PPO (stable-baselines3) on a drop environment.
 
-    python train.py                                    # the default env, a few minutes on 2 cores
+    python train.py                                    # the default env
     python train.py --env drop_env/DropPolygon-v0 --env-kwargs target_lobes=4 --seed 1
     python train.py --resume runs/DropLocking-v0-s0-20261214-231500   # after Ctrl-C or a kill
 
 Writes into the run folder (``--out``, default runs/<env>-s<seed>-<time>/):
 
     config.yaml          the exact configuration (arguments, hyperparameters, versions)
-    checkpoints/         the latest checkpoint (every --checkpoint-every steps): model,
+    checkpoints/         the last two checkpoints (every --checkpoint-every steps): model,
                          env mid-episode, VecNormalize statistics, RNG states, episodes
     model.zip            the final model (+ vecnormalize.pkl when observations are normalised)
     episodes.csv         every training episode: env steps at its end, return, length
@@ -17,13 +17,17 @@ Writes into the run folder (``--out``, default runs/<env>-s<seed>-<time>/):
     tb/                  TensorBoard logs (tensorboard --logdir runs)
 
 The hyperparameters come from agents/hyperparams.yml (or --config), the block of the env
-id; --timesteps and --n-envs override theirs. Exit status: 0 done, 2 bad input, 130
-interrupted (resume with --resume).
+id; --timesteps and --n-envs override theirs. --resume continues from the newest checkpoint
+that loads (falling back to the one before it, and saying so); with it only --timesteps (a
+larger total extends a finished run), --device, --checkpoint-every, --eval-episodes and
+--progress may be given. Exit status: 0 done (or already finished), 2 bad input or no usable
+checkpoint, 130 interrupted (resume with --resume).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import signal
 import sys
@@ -51,8 +55,13 @@ class Args:
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
 
-def parse_args(argv=None) -> Args:
-    p = argparse.ArgumentParser(prog="train.py", description=__doc__.split("\n")[0])
+# What --resume may change: the rest is the run's and stays as its config.yaml says.
+RESUME_OPTIONS = ("resume", "timesteps", "device", "checkpoint_every", "eval_episodes", "progress")
+
+
+def parse_args(argv=None) -> tuple[Args, set[str]]:
+    """The arguments, and the names of those given on the command line."""
+    p = argparse.ArgumentParser(prog="train.py", description=__doc__.split("\n")[0], allow_abbrev=False)
     for f in fields(Args):
         flag = "--" + f.name.replace("_", "-")
         text = f.metadata["help"] + (f" (default: {f.default})" if f.default not in (None, "") else "")
@@ -61,7 +70,11 @@ def parse_args(argv=None) -> Args:
         else:
             kind = int if "int" in str(f.type) else str
             p.add_argument(flag, type=kind, default=f.default, help=text)
-    return Args(**vars(p.parse_args(argv)))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    flags = {a.split("=", 1)[0] for a in argv if a.startswith("--")}
+    given = {f.name for f in fields(Args)
+             if {"--" + f.name.replace("_", "-"), "--no-" + f.name.replace("_", "-")} & flags}
+    return Args(**vars(p.parse_args(argv))), given
 
 
 def _plain(value):
@@ -73,22 +86,54 @@ def _plain(value):
     return value
 
 
-def resolve(args: Args) -> dict:
-    """The run's complete configuration, checked; for --resume the saved one (with a new
-    --timesteps total or --device if given)."""
+def _check_common(args: Args) -> None:
+    """The options a fresh run and a resumed one share."""
+    if args.timesteps is not None and args.timesteps < 1:
+        raise UserError(f"--timesteps {args.timesteps} must be >= 1 (the run's total of env steps)")
+    for name in ("checkpoint_every", "eval_episodes"):
+        if getattr(args, name) < 1:
+            raise UserError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
+    device = args.device
+    if device not in ("auto", "cpu") and not (device == "cuda" or device.startswith("cuda:") and device[5:].isdigit()):
+        raise UserError(f"--device {device!r}: use auto, cpu, cuda or cuda:N")
+    if device.startswith("cuda"):
+        import torch
+
+        if not torch.cuda.is_available():
+            raise UserError(f"--device {device}: torch sees no CUDA device here; use cpu or auto")
+        if device[5:] and int(device[5:]) >= torch.cuda.device_count():
+            raise UserError(f"--device {device}: torch sees {torch.cuda.device_count()} CUDA device(s)")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def resolve(args: Args, given: set[str] = frozenset()) -> dict:
+    """The run's complete configuration, checked; for --resume the saved one, with the
+    options --resume may change (``given``: the options typed) applied."""
     import yaml
 
+    _check_common(args)
     if args.resume:
         run_dir = Path(args.resume)
         if not (run_dir / "config.yaml").exists():
             raise UserError(f"--resume {args.resume!r} has no config.yaml; give the folder a train.py run wrote")
-        run = yaml.safe_load((run_dir / "config.yaml").read_text())
+        fixed = sorted(given - set(RESUME_OPTIONS))
+        if fixed:
+            raise UserError(f"--resume continues the run as its config.yaml says; {', '.join('--' + n.replace('_', '-') for n in fixed)} "
+                            f"cannot change it (with --resume give only {', '.join('--' + n.replace('_', '-') for n in RESUME_OPTIONS[1:])})")
+        try:
+            run = yaml.safe_load((run_dir / "config.yaml").read_text())
+            run["hyperparams"] = PPOConfig.from_dict(run["hyperparams"]).to_dict()  # checked again
+        except (yaml.YAMLError, TypeError, KeyError, ValueError) as e:
+            raise UserError(f"--resume {args.resume!r}: its config.yaml is not one train.py wrote ({e})") from None
         run["out"] = str(run_dir)  # the folder may have moved since
-        if args.timesteps is not None:
-            run["timesteps"] = args.timesteps
-        if args.device != "auto":
-            run["device"] = args.device
-        run["hyperparams"] = PPOConfig.from_dict(run["hyperparams"]).to_dict()  # checked again
+        for name in ("timesteps", "device", "checkpoint_every", "eval_episodes"):
+            if name in given:
+                run[name] = getattr(args, name)
         return run
     check_env_id(args.env)
     try:
@@ -96,11 +141,6 @@ def resolve(args: Args) -> dict:
     except ValueError as e:  # a bad file or value: the user's to fix, not a traceback
         raise UserError(str(e)) from None
     env_kwargs = {**parse_env_kwargs(cfg.env_kwargs), **parse_env_kwargs(args.env_kwargs)}
-    if args.device not in ("auto", "cpu", "cuda") and not args.device.startswith("cuda:"):
-        raise UserError(f"--device {args.device!r}: use auto, cpu or cuda")
-    for name in ("checkpoint_every", "eval_episodes"):
-        if getattr(args, name) < 1:
-            raise UserError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = args.out or f"runs/{args.env.split('/')[-1]}-s{args.seed}-{stamp}"
     if Path(out).exists() and any(Path(out).iterdir()):
@@ -122,22 +162,39 @@ def resolve(args: Args) -> dict:
     }
 
 
+def finished_steps(run_dir: Path) -> int | None:
+    """The env steps of a run that train.py finished (its train.json), else None."""
+    try:
+        return int(json.loads((Path(run_dir) / "train.json").read_text())["timesteps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
+    args, given = parse_args(argv)
     try:
-        run = resolve(args)
+        run = resolve(args, given)
+        if args.resume:
+            done = finished_steps(args.resume)
+            if done is not None and done >= run["timesteps"]:
+                if done > run["timesteps"]:
+                    raise UserError(f"--timesteps {run['timesteps']} is below the {done} steps {args.resume} has "
+                                    f"done; give a larger total to extend it")
+                print(f"{args.resume} is finished ({done} of {done} steps; its results are in train.json and "
+                      f"eval.json); give --timesteps N with N > {done} to train it on", file=sys.stderr)
+                return 0
         env_kwargs = parse_env_kwargs(run["env_kwargs"])
         cfg = PPOConfig.from_dict(run["hyperparams"])
         # fail on a bad keyword now, before anything is written
         venv = make_vec_env(run["env"], cfg.n_envs, run["seed"], env_kwargs)
-    except UserError as e:
+        return train(run, cfg, venv, env_kwargs, progress=args.progress, resume=bool(args.resume))
+    except UserError as e:  # a CheckpointError too: the run's folder is the user's to fix
         print(f"error: {e}", file=sys.stderr)
         return 2
-    return train(run, cfg, venv, env_kwargs, progress=args.progress, resume=bool(args.resume))
 
 
 def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, resume: bool) -> int:
@@ -149,25 +206,29 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     from agents.evaluate import evaluate
 
     run_dir = Path(run["out"])
-    run_dir.mkdir(parents=True, exist_ok=True)
     device = "cuda" if run["device"] == "auto" and torch.cuda.is_available() else run["device"]
     device = "cpu" if device == "auto" else device
     if device == "cpu":
         torch.set_num_threads(1)  # a 64x64 MLP gains nothing from threads that fight the kernel's
     tb = str(run_dir / "tb")
     total = int(run["timesteps"])
-    ckpt = ppo.latest_checkpoint(run_dir) if resume else None
-    if ckpt is not None:
+    log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
+    loaded = ppo.load_latest(run_dir, device, tb, log) if resume else None
+    if loaded is not None:
+        model, episodes, state, ckpt = loaded
+        if model.num_timesteps > total:
+            raise UserError(f"--timesteps {total} is below the {model.num_timesteps} steps of {ckpt}; give a larger total")
         venv.close()  # the checkpoint holds the env as it was
-        model, episodes, state = ppo.load_checkpoint(ckpt, device, tb)
         wall_before = state["wall_s"]
-        print(f"resuming {run_dir} from {ckpt.name}: {model.num_timesteps} of {total} steps done", file=sys.stderr)
+        log(f"resuming {run_dir} from {ckpt.name}: {model.num_timesteps} of {total} steps done")
+        _write_atomic(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
     else:
         if resume:
-            print(f"{run_dir} has no checkpoint yet; starting it from step 0", file=sys.stderr)
+            log(f"{run_dir} has no checkpoint yet; starting it from step 0")
+        run_dir.mkdir(parents=True, exist_ok=True)
         model = ppo.build_model(cfg, ppo.wrap_env(venv, cfg), run["seed"], device, tb)
         episodes, wall_before = [], 0.0
-        (run_dir / "config.yaml").write_text(yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
+        _write_atomic(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
     t0 = time.perf_counter()
     every = -(-run["checkpoint_every"] // cfg.rollout_steps) * cfg.rollout_steps
     callback = ppo.TrainingCallback(run_dir, total, every, episodes,
@@ -183,8 +244,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     except KeyboardInterrupt:
         last = ppo.latest_checkpoint(run_dir)
         where = f"its last checkpoint ({last.name})" if last else "step 0 (no checkpoint yet)"
-        print(f"\ninterrupted at step {model.num_timesteps}; python train.py --resume {run_dir} continues "
-              f"from {where}", file=sys.stderr)
+        log(f"\ninterrupted at step {model.num_timesteps}; python train.py --resume {run_dir} continues from {where}")
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
@@ -201,7 +261,8 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
                "env_steps_per_s": model.num_timesteps / wall if wall > 0 else None,
                "episodes": len(episodes), "eval_mean": result["mean"], "eval_std": result["std"],
                "eval_iqm": result["iqm"], "device": device}
-    (run_dir / "train.json").write_text(json.dumps(summary, indent=2))
+    # written last: its presence says the run is finished
+    _write_atomic(run_dir / "train.json", json.dumps(summary, indent=2))
     model.get_env().close()
     print(f"{run['env']} seed {run['seed']}: {model.num_timesteps} steps in {wall:.0f} s "
           f"({summary['env_steps_per_s']:.0f} env steps/s); eval return {result['mean']:.2f} ± {result['std']:.2f} "

@@ -12,6 +12,7 @@ after a resume equal those of an uninterrupted run (tests/test_train.py checks t
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import pickle
@@ -25,11 +26,19 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+from .env_factory import UserError
 from .hyperparams import PPOConfig
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder
+MANIFEST = "manifest.json"  # written last into a checkpoint: size and checksum of every file
+CHECKPOINT_FILES = ("model.zip", "env.pkl", "rng.pkl", "episodes.csv", "state.json")
+KEEP = 2  # checkpoints kept: the newest and the one before it, to fall back on
 EPISODE_FIELDS = ("timesteps", "return", "length")
+
+
+class CheckpointError(UserError):
+    """A run has checkpoints but none of them can be loaded."""
 
 
 def wrap_env(venv, cfg: PPOConfig):
@@ -114,42 +123,106 @@ def read_episodes(path: Path) -> list[dict]:
                 for r in csv.DictReader(fh)]
 
 
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _step_of(path: Path) -> int | None:
+    tail = path.name.split("-", 1)[1] if "-" in path.name else ""
+    return int(tail) if tail.isdigit() else None
+
+
 def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict,
                     at_rollout_start: bool = False) -> Path:
-    """Write checkpoint ``step-<n>`` completely, then point ``latest`` at it (an atomic
-    rename), then delete older ones: a kill at any moment leaves a whole checkpoint."""
+    """Write checkpoint ``step-<n>`` completely (its files, synced to disk, then a manifest
+    of their sizes and checksums, in a ``.tmp`` folder renamed into place), point
+    ``latest`` at it, and only then delete the checkpoints but it and the newest one
+    before it: a kill at any moment leaves a whole checkpoint. A whole checkpoint of the
+    same step is kept as it is (it holds the same training state)."""
     root = Path(run_dir) / CHECKPOINTS
     root.mkdir(parents=True, exist_ok=True)
     name = f"step-{model.num_timesteps:09d}"
-    tmp = root / (name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    model.save(tmp / "model.zip")
-    with open(tmp / "env.pkl", "wb") as fh:
-        pickle.dump(env_snapshot(model.get_env()), fh)
-    with open(tmp / "rng.pkl", "wb") as fh:
-        # inside a rollout's start the states from before its first draws; at the end the current ones
-        pickle.dump(getattr(model, "rng_at_rollout_start", None) if at_rollout_start else rng_state(), fh)
-    write_episodes(tmp / "episodes.csv", episodes)
-    (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, **extra}, indent=2))
     final = root / name
-    shutil.rmtree(final, ignore_errors=True)
-    os.replace(tmp, final)
+    if checkpoint_problem(final) is not None:
+        tmp = root / (name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        model.save(tmp / "model.zip")
+        with open(tmp / "env.pkl", "wb") as fh:
+            pickle.dump(env_snapshot(model.get_env()), fh)
+        with open(tmp / "rng.pkl", "wb") as fh:
+            # inside a rollout's start the states from before its first draws; at the end the current ones
+            pickle.dump(getattr(model, "rng_at_rollout_start", None) if at_rollout_start else rng_state(), fh)
+        write_episodes(tmp / "episodes.csv", episodes)
+        (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, **extra}, indent=2))
+        files = {}
+        for p in sorted(tmp.iterdir()):
+            _fsync(p)
+            files[p.name] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
+        (tmp / MANIFEST).write_text(json.dumps(files, indent=2))
+        _fsync(tmp / MANIFEST)
+        shutil.rmtree(final, ignore_errors=True)  # not whole (checked above): nothing is lost
+        os.replace(tmp, final)
     pointer = root / (LATEST + ".tmp")
     pointer.write_text(name)
+    _fsync(pointer)
     os.replace(pointer, root / LATEST)
-    for old in root.glob("step-*"):
-        if old.name != name:
-            shutil.rmtree(old, ignore_errors=True)
+    _fsync(root)
+    older = [p for p in checkpoints(run_dir) if _step_of(p) < model.num_timesteps and checkpoint_problem(p) is None]
+    keep = {final} | set(older[:1])
+    for p in root.iterdir():
+        if p.is_dir() and p.name.startswith("step-") and p not in keep:
+            shutil.rmtree(p, ignore_errors=True)
     return final
 
 
+def checkpoint_problem(path: Path) -> str | None:
+    """Why the checkpoint folder ``path`` cannot be used (a missing or truncated file, a
+    checksum that differs from its manifest), or None when it is whole."""
+    if not path.is_dir():
+        return "missing"
+    manifest = path / MANIFEST
+    if not manifest.exists():
+        # written before checkpoints had manifests: loading it is the only test
+        return None if all((path / f).exists() for f in CHECKPOINT_FILES) else "files missing"
+    try:
+        files = json.loads(manifest.read_text())
+    except (OSError, ValueError) as e:
+        return f"{MANIFEST} unreadable ({e})"
+    for name, want in files.items():
+        p = path / name
+        if not p.exists():
+            return f"{name} missing"
+        if p.stat().st_size != want["bytes"]:
+            return f"{name} has {p.stat().st_size} bytes, {want['bytes']} were written"
+        if _sha256(p) != want["sha256"]:
+            return f"{name} differs from what was written (checksum)"
+    return None
+
+
+def checkpoints(run_dir: Path) -> list[Path]:
+    """The run's checkpoint folders, newest first: the one ``latest`` names, then the
+    others by step."""
+    root = Path(run_dir) / CHECKPOINTS
+    found = sorted((p for p in root.glob("step-*") if p.is_dir() and _step_of(p) is not None),
+                   key=_step_of, reverse=True)
+    pointer = root / LATEST
+    named = root / pointer.read_text().strip() if pointer.exists() else None
+    named = named if named is not None and _step_of(named) is not None else None
+    return ([named] if named is not None else []) + [p for p in found if p != named]
+
+
 def latest_checkpoint(run_dir: Path) -> Path | None:
-    pointer = Path(run_dir) / CHECKPOINTS / LATEST
-    if not pointer.exists():
-        return None
-    path = pointer.parent / pointer.read_text().strip()
-    return path if path.is_dir() else None
+    """The newest whole checkpoint of the run (None when it has none)."""
+    return next((p for p in checkpoints(run_dir) if checkpoint_problem(p) is None), None)
 
 
 def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tuple[PPO, list[dict], dict]:
@@ -163,6 +236,26 @@ def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tup
     with open(path / "rng.pkl", "rb") as fh:
         set_rng_state(pickle.load(fh))  # after loading: building the policy draws weights
     return model, read_episodes(path / "episodes.csv"), json.loads((path / "state.json").read_text())
+
+
+def load_latest(run_dir: Path, device: str, tensorboard_log: str | None, log=print):
+    """The newest checkpoint of the run that loads, as :func:`load_checkpoint` gives it,
+    and its path; an unusable one (missing, truncated, corrupt) is reported through
+    ``log`` and the previous one tried. None when the run has no checkpoint; a
+    :class:`CheckpointError` when it has some and none loads."""
+    problems = []
+    for path in checkpoints(run_dir):
+        problem = checkpoint_problem(path)
+        if problem is None:
+            try:
+                return (*load_checkpoint(path, device, tensorboard_log), path)
+            except Exception as e:  # noqa: BLE001  (a file that checks out but does not load: say so, go on)
+                problem = f"{type(e).__name__}: {e}"
+        problems.append(f"{path.name}: {problem}")
+        log(f"checkpoint {path.name} is unusable ({problem}); trying the one before it")
+    if problems:
+        raise CheckpointError(f"no checkpoint of {run_dir} is usable ({'; '.join(problems)})")
+    return None
 
 
 class TrainingCallback(BaseCallback):
@@ -227,8 +320,6 @@ class PPOPolicy:
 def load_policy(path: str | Path, device: str = "cpu") -> PPOPolicy:
     """A train.py run folder (its final model, else its latest checkpoint), a checkpoint
     folder or a model .zip (with vecnormalize.pkl beside it if it was normalised)."""
-    from .env_factory import UserError
-
     path = Path(path)
     if path.is_dir() and not (path / "model.zip").exists():
         ckpt = latest_checkpoint(path)

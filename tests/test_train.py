@@ -2,7 +2,9 @@
 step count and the parameters equal an uninterrupted run's), and its input errors."""
 from __future__ import annotations
 
+import hashlib
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -69,41 +71,138 @@ def test_train_end_to_end_subprocess(tmp_path):
     assert f"-> {out}" in proc.stdout
 
 
-@pytest.mark.parametrize("use_sde", [False, True], ids=["gaussian", "gSDE"])
-def test_resume_after_interruption_equals_an_uninterrupted_run(use_sde, tmp_path, monkeypatch):
-    # gSDE draws its noise at each rollout's start, before any callback: the case a
-    # checkpoint taken there must get right
-    tiny_config = _config(tmp_path, use_sde)
-    straight = tmp_path / "straight"
-    assert train.main(_args(tiny_config, straight)) == 0
-
-    # Interrupt the second run 20 steps into its third rollout (after the checkpoint at 128)
-    out = tmp_path / "interrupted"
+def _interrupted_run(config: Path, out: Path, monkeypatch, at: int = 2 * ROLLOUT + 20) -> None:
+    """A run interrupted ``at`` steps in (by default 20 steps into its third rollout, after
+    the checkpoint at 128)."""
     real_step = ppo.TrainingCallback._on_step
 
     def interrupting(self):
-        if self.num_timesteps >= 2 * ROLLOUT + 20:
+        if self.num_timesteps >= at:
             raise KeyboardInterrupt
         return real_step(self)
 
-    monkeypatch.setattr(ppo.TrainingCallback, "_on_step", interrupting)
-    assert train.main(_args(tiny_config, out)) == 130
-    assert ppo.latest_checkpoint(out).name == f"step-{2 * ROLLOUT:09d}"
-    assert not (out / "model.zip").exists()
-    monkeypatch.setattr(ppo.TrainingCallback, "_on_step", real_step)
+    with monkeypatch.context() as m:
+        m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
+        assert train.main(_args(config, out)) == 130
 
-    assert train.main(["--resume", str(out), "--no-progress"]) == 0
-    assert json.loads((out / "train.json").read_text())["timesteps"] == 192
-    a, b = _params(straight / "model.zip"), _params(out / "model.zip")
+
+def _files(root: Path) -> dict:
+    return {str(p.relative_to(root)): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def _assert_same_parameters(a_zip: Path, b_zip: Path) -> None:
+    a, b = _params(a_zip), _params(b_zip)
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """An uninterrupted run and one interrupted after its checkpoint at step 128 (Gaussian
+    exploration): the runs the checkpoint tests copy and damage."""
+    import _pytest.monkeypatch
+
+    root = tmp_path_factory.mktemp("runs")
+    config = _config(root)
+    assert train.main(_args(config, root / "straight")) == 0
+    mp = _pytest.monkeypatch.MonkeyPatch()
+    try:
+        _interrupted_run(config, root / "interrupted", mp)
+    finally:
+        mp.undo()
+    return root
+
+
+@pytest.mark.parametrize("use_sde", [False, True], ids=["gaussian", "gSDE"])
+def test_resume_after_interruption_equals_an_uninterrupted_run(use_sde, tmp_path, monkeypatch, runs):
+    # gSDE draws its noise at each rollout's start, before any callback: the case a
+    # checkpoint taken there must get right
+    if use_sde:
+        tiny_config = _config(tmp_path, use_sde)
+        straight, out = tmp_path / "straight", tmp_path / "interrupted"
+        assert train.main(_args(tiny_config, straight)) == 0
+        _interrupted_run(tiny_config, out, monkeypatch)
+    else:
+        straight, out = runs / "straight", tmp_path / "interrupted"
+        shutil.copytree(runs / "interrupted", out)
+    assert ppo.latest_checkpoint(out).name == f"step-{2 * ROLLOUT:09d}"
+    assert not (out / "model.zip").exists()
+
+    assert train.main(["--resume", str(out), "--no-progress"]) == 0
+    assert json.loads((out / "train.json").read_text())["timesteps"] == 192
+    _assert_same_parameters(straight / "model.zip", out / "model.zip")
     # the training log holds each episode once, as the uninterrupted run's does
     assert ppo.read_episodes(out / "episodes.csv") == ppo.read_episodes(straight / "episodes.csv")
 
     # a finished run extends with a larger total, counting on from its step count
     assert train.main(["--resume", str(out), "--timesteps", "256", "--no-progress"]) == 0
     assert json.loads((out / "train.json").read_text())["timesteps"] == 256
+    assert yaml.safe_load((out / "config.yaml").read_text())["timesteps"] == 256
+    # the last two checkpoints are kept
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == [f"step-{192:09d}", f"step-{256:09d}", "latest"]
+
+
+def test_resume_of_a_finished_run_says_so_and_rewrites_nothing(runs, tmp_path, capsys):
+    out = tmp_path / "done"
+    shutil.copytree(runs / "straight", out)
+    before = _files(out)
+    assert train.main(["--resume", str(out), "--no-progress"]) == 0
+    assert "is finished (192 of 192 steps" in capsys.readouterr().err
+    assert _files(out) == before
+
+
+@pytest.mark.parametrize("damage", ["model.zip", "env.pkl", "rng.pkl", "state.json", "episodes.csv", "folder"])
+def test_resume_falls_back_to_the_previous_checkpoint(damage, runs, tmp_path, capsys):
+    """A latest checkpoint that is missing (a kill while it was being replaced) or holds a
+    truncated file: the resume says so, continues from the one before (step 64) and ends
+    as the uninterrupted run does."""
+    out = tmp_path / "run"
+    shutil.copytree(runs / "interrupted", out)
+    latest = out / "checkpoints" / f"step-{2 * ROLLOUT:09d}"
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == [f"step-{ROLLOUT:09d}", latest.name, "latest"]
+    if damage == "folder":
+        shutil.rmtree(latest)
+    else:
+        data = (latest / damage).read_bytes()
+        (latest / damage).write_bytes(data[: len(data) // 2])
+    assert train.main(["--resume", str(out), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert f"checkpoint {latest.name} is unusable (" + ("missing" if damage == "folder" else damage) in err
+    assert f"from step-{ROLLOUT:09d}: {ROLLOUT} of 192 steps done" in err
+    _assert_same_parameters(runs / "straight" / "model.zip", out / "model.zip")
+    assert ppo.read_episodes(out / "episodes.csv") == ppo.read_episodes(runs / "straight" / "episodes.csv")
+
+
+def test_resume_without_a_usable_checkpoint_exits_2(runs, tmp_path, capsys):
+    out = tmp_path / "run"
+    shutil.copytree(runs / "interrupted", out)
+    for ckpt in (out / "checkpoints").glob("step-*"):
+        (ckpt / "rng.pkl").write_bytes(b"")
+    before = _files(out)
+    assert train.main(["--resume", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "error: no checkpoint of" in err and "rng.pkl has 0 bytes" in err
+    assert _files(out) == before
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--timesteps", "-5"], "--timesteps -5 must be >= 1"),
+    (["--timesteps", "100"], "--timesteps 100 is below the 192 steps"),
+    (["--device", "tpu"], "--device 'tpu': use auto, cpu, cuda or cuda:N"),
+    (["--checkpoint-every", "0"], "--checkpoint-every 0 must be >= 1"),
+    (["--seed", "3"], "--seed cannot change it"),
+    (["--env-kwargs", "target_ratio=2", "--n-envs", "2"], "--env-kwargs, --n-envs cannot change it"),
+])
+def test_resume_options_are_checked(extra, message, runs, tmp_path, capsys):
+    out = tmp_path / "done"
+    shutil.copytree(runs / "straight", out)
+    before = _files(out)
+    assert train.main(["--resume", str(out), "--no-progress", *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert _files(out) == before
 
 
 @pytest.mark.parametrize("extra, message", [
