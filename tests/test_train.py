@@ -141,7 +141,7 @@ def test_resume_after_interruption_equals_an_uninterrupted_run(use_sde, tmp_path
     assert json.loads((out / "train.json").read_text())["timesteps"] == 256
     assert yaml.safe_load((out / "config.yaml").read_text())["timesteps"] == 256
     # the last two checkpoints are kept
-    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == [f"step-{192:09d}", f"step-{256:09d}", "latest"]
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["latest", f"step-{192:09d}", f"step-{256:09d}"]
 
 
 def test_resume_of_a_finished_run_says_so_and_rewrites_nothing(runs, tmp_path, capsys):
@@ -161,7 +161,7 @@ def test_resume_falls_back_to_the_previous_checkpoint(damage, runs, tmp_path, ca
     out = tmp_path / "run"
     shutil.copytree(runs / "interrupted", out)
     latest = out / "checkpoints" / f"step-{2 * ROLLOUT:09d}"
-    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == [f"step-{ROLLOUT:09d}", latest.name, "latest"]
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["latest", f"step-{ROLLOUT:09d}", latest.name]
     if damage == "folder":
         shutil.rmtree(latest)
     else:
