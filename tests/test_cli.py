@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -169,3 +170,49 @@ def test_draw_network_fixed_frame_and_bad_limits():
     assert artists.label.get_text() == f"a′ sin φ = {2.0 * np.sin(1.5):+.2f}"
     with pytest.raises(ValueError, match="strain_limits"):
         draw_network(ax, net.positions, net, strain_limits=(1.1, 1.3))
+
+
+@pytest.mark.parametrize("where", ["under-a-file", "proc"])
+def test_unwritable_out_is_refused_before_running(tmp_path, capsys, monkeypatch, where):
+    """An output folder that cannot be made is an input error (exit 2, one line), found
+    before any simulation time is spent."""
+    import drop_env.kernel
+
+    if where == "proc":
+        if not Path("/proc/self").exists():
+            pytest.skip("no /proc here")
+        out = Path("/proc/drop_env_no_such_dir/run")
+    else:
+        (tmp_path / "file").write_text("")
+        out = tmp_path / "file" / "run"
+
+    def never(*args, **kwargs):
+        raise AssertionError("the run started although its output folder cannot be written")
+
+    monkeypatch.setattr(drop_env.kernel, "build_kernel", never)
+    assert main(["simulate", "--t", "1", "--backend", "numpy", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--out {out} cannot be written" in err
+
+
+def test_interrupted_run_writes_what_it_recorded(tmp_path):
+    """Ctrl-C stops the run between kernel calls; the samples so far are written, marked
+    interrupted, and the exit status is 130."""
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "drop_env", "simulate", "--t", "100000", "--record-every", "1000",
+                             "--out", str(out)], stderr=subprocess.PIPE, text=True)
+    assert proc.stderr.readline().startswith("simulating")  # printed once the handler is in place
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 130, err
+    assert "interrupted at t′ =" in err
+    with np.load(out / "run.npz") as z:
+        assert bool(z["interrupted"]) and int(z["status"]) == 0
+        assert 1 < len(z["times"]) < 100_001
+        np.testing.assert_array_equal(z["positions"][-1], z["final_positions"])
+    assert json.loads((out / "scene.json").read_text())["interrupted"] is True
+    assert (out / "radii.png").exists()

@@ -2,17 +2,23 @@
 
 Writes ``DIR/run.npz`` (the recorded samples, the final state, the parameters, the
 scene as JSON and the network), ``DIR/scene.json`` (scene and run parameters) and
-``DIR/radii.png`` (outer-layer radii and the network at the end). Exit code 0 when the
-run finished, 1 when it blew up (what was recorded before is still written), 2 for
-bad options.
+``DIR/radii.png`` (outer-layer radii and the network at the end). The folder is created
+and checked for writing before the run starts. Exit code 0 when the run finished, 1 when
+it blew up (what was recorded before is still written), 2 for bad options (an output
+folder that cannot be written among them), 130 when it was interrupted (Ctrl-C or
+SIGTERM: the samples recorded until then are written, ``interrupted`` set in the files).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
+import signal
 import sys
+import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +32,8 @@ from ..physics.tableaus import TABLEAUS
 from ..scene import STARTS, Scene
 
 # Substeps per kernel call: long enough that the call overhead vanishes, short enough
-# that the progress bar moves several times a second.
+# that the progress bar moves several times a second and an interruption is answered
+# within a fraction of a second (numba's compiled loop does not see signals).
 CHUNK_SUBSTEPS = 20_000
 # Refuse runs whose records would not fit in memory comfortably.
 MAX_RECORD_BYTES = 4 * 2**30
@@ -130,7 +137,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     model.add_argument("--atol", type=_number(0.0, strict=True, hint="; e.g. --atol 1e-9"), default=Scene.atol,
                        help="absolute tolerance of --adaptive")
     model.add_argument("--start", choices=STARTS, default="lattice",
-                       help="lattice: layer k on the circle of radius k (pre-stressed); relaxed: the static equilibrium")
+                       help="lattice: layer k on the circle of radius k, the paper's start (pre-stressed: its "
+                            "release rings for hundreds of time units, part of what the paper's runs show); "
+                            "relaxed: the static equilibrium (the environments' start, so that an episode sees "
+                            "the agent's forcing rather than that ringing)")
     model.add_argument("--no-forcing", action="store_true", help="switch the radial forcing off (a′ is ignored)")
     model.add_argument("--min-stretch", type=_number(0.0, strict=True, hint="; e.g. --min-stretch 0.05"), default=Stability().min_stretch,
                        help="blow-up floor: a spring shorter than this fraction of its rest length stops the run")
@@ -163,26 +173,35 @@ def scene_from_json(text: str) -> Scene:
                  stability=Stability(**d.pop("stability")), record=tuple(d.pop("record")), **d)
 
 
-def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float = 0.0,
-             seed=None, backend: str = "numba", progress: bool = True) -> dict:
-    """Run one network for ``t`` (rounded to whole samples) in chunks and return the
-    recorded samples, the initial state first, as a dict of arrays (see the module doc).
-    A run that blows up keeps the samples before the failure."""
-    from tqdm import tqdm
-
-    from ..kernel import build_kernel
-
+def planned_samples(scene: Scene, t: float) -> int:
+    """The samples a run of duration ``t`` records (after the initial state); a ValueError
+    when that is none, or more than fit in memory comfortably."""
     every = scene.record_every
     n_samples = round(t / (scene.dt * every))
     if n_samples < 1:
         raise ValueError(f"t={t} is shorter than one sample (record_every * dt = {every * scene.dt:g}); "
                          "give a longer --t or a smaller --record-every")
-    kernel = build_kernel(scene, backend=backend)
-    n_masses = kernel.network.n_masses
+    n_masses = scene.network.n_masses
     per_sample = 8 * (2 + 2 * n_masses * sum(name in scene.record for name in ("positions", "velocities")))
     if (n_samples + 1) * per_sample > MAX_RECORD_BYTES:
         raise ValueError(f"t={t} with record_every={every} records {n_samples + 1} samples "
                          f"({(n_samples + 1) * per_sample / 2**30:.1f} GiB); raise --record-every")
+    return n_samples
+
+
+def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float = 0.0,
+             seed=None, backend: str = "numba", progress: bool = True, stop=None) -> dict:
+    """Run one network for ``t`` (rounded to whole samples) in chunks and return the
+    recorded samples, the initial state first, as a dict of arrays (see the module doc).
+    A run that blows up keeps the samples before the failure; so does one that ``stop()``
+    (checked between chunks) ends early, with ``interrupted`` True."""
+    from tqdm import tqdm
+
+    from ..kernel import build_kernel
+
+    every = scene.record_every
+    n_samples = planned_samples(scene, t)
+    kernel = build_kernel(scene, backend=backend)
     state = kernel.initial_state(1, perturbation=perturbation, rng=seed)
     first = {"positions": state.positions[0], "velocities": state.velocities[0],
              "phase": state.phase[0], "energy": state.energy_ref[0]}
@@ -193,9 +212,13 @@ def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float 
 
     chunk = max(1, CHUNK_SUBSTEPS // every)  # samples per kernel call
     done = 0
+    interrupted = False
     with tqdm(total=n_samples * every, unit="substep", unit_scale=True, disable=not progress,
               desc=f"a′={a:g} f′={f:g}", file=sys.stderr) as bar:
         while done < n_samples and state.alive[0]:
+            if stop is not None and stop():
+                interrupted = True
+                break
             m = min(chunk, n_samples - done)
             roll = kernel.advance(state, m * every, a, f)
             state = roll.state
@@ -211,7 +234,7 @@ def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float 
         steps=steps[keep], times=steps[keep] * scene.dt,
         final_positions=state.positions[0], final_velocities=state.velocities[0],
         final_phase=state.phase[0], final_step=state.step[0],
-        status=state.status[0], fail_step=state.fail_step[0], reason=state.reasons()[0],
+        status=state.status[0], fail_step=state.fail_step[0], reason=state.reasons()[0], interrupted=interrupted,
         rhs_evals=state.rhs_evals[0],  # the run's cost in force evaluations
         edges=kernel.network.edges, rest_lengths=kernel.network.rest_lengths,
         layers=np.asarray(kernel.network.layers),
@@ -220,42 +243,84 @@ def simulate(scene: Scene, *, a: float, f: float, t: float, perturbation: float 
     return out
 
 
+def prepare_out(out_dir: Path) -> None:
+    """Create the output folder and check that files can be written into it, before a
+    run that would otherwise be lost at the end; a ValueError (exit 2) naming why not."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"--out {out_dir} is a file; give a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out_dir):
+            pass
+    except OSError as e:
+        raise ValueError(f"--out {out_dir} cannot be written ({e.strerror or e}); give a folder you can write to") from None
+
+
+@contextlib.contextmanager
+def _interruptible():
+    """Turn the first Ctrl-C (SIGINT) or SIGTERM into a request to stop between chunks,
+    so the samples so far are saved; a second one interrupts at once."""
+    requested = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+
+    def handler(signum, frame):
+        requested.append(signum)
+        for sig, old in previous.items():  # a second signal acts as it would have
+            signal.signal(sig, old)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield lambda: bool(requested)
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
 def run(args) -> int:
     from ..render.figures import radii_figure
 
     scene = scene_from_args(args)
     out_dir = args.out
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out {out_dir} is a file; give a folder")
-    if not args.quiet:
-        n = round(args.t / (scene.dt * scene.record_every)) * scene.record_every
-        print(f"simulating t′={n * scene.dt:g} ({n} substeps of {scene.integrator}, dt={scene.dt:g}) "
-              f"with a′={args.a:g}, f′={args.f:g}, {scene.damping} damping b′={scene.b:g} "
-              f"on {args.backend} -> {out_dir}", file=sys.stderr)
-    res = simulate(scene, a=args.a, f=args.f, t=args.t, perturbation=args.perturbation,
-                   seed=args.seed, backend=args.backend, progress=not args.quiet)
-    network = res.pop("network")
-    scene_json = scene_to_json(scene)
-    params = {"a": args.a, "f": args.f, "t": args.t, "perturbation": args.perturbation,
-              "seed": args.seed, "backend": args.backend}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    np.savez(out_dir / "run.npz", scene=scene_json, **params, **res)
-    (out_dir / "scene.json").write_text(json.dumps({"scene": json.loads(scene_json), "run": params}, indent=2) + "\n")
+    n = planned_samples(scene, args.t) * scene.record_every
+    prepare_out(out_dir)
+    # the files are written inside too: a first signal while writing them waits for the end
+    with _interruptible() as stop:
+        if not args.quiet:
+            print(f"simulating t′={n * scene.dt:g} ({n} substeps of {scene.integrator}, dt={scene.dt:g}) "
+                  f"with a′={args.a:g}, f′={args.f:g}, {scene.damping} damping b′={scene.b:g} "
+                  f"on {args.backend} -> {out_dir}", file=sys.stderr, flush=True)
+        res = simulate(scene, a=args.a, f=args.f, t=args.t, perturbation=args.perturbation,
+                       seed=args.seed, backend=args.backend, progress=not args.quiet, stop=stop)
+        network = res.pop("network")
+        scene_json = scene_to_json(scene)
+        params = {"a": args.a, "f": args.f, "t": args.t, "perturbation": args.perturbation,
+                  "seed": args.seed, "backend": args.backend}
+        np.savez(out_dir / "run.npz", scene=scene_json, **params, **res)
+        (out_dir / "scene.json").write_text(json.dumps({"scene": json.loads(scene_json), "run": params,
+                                                        "interrupted": bool(res["interrupted"])}, indent=2) + "\n")
 
-    failed = int(res["status"]) != 0
-    note = ""
-    if failed:
-        note = f"blew up: {res['reason']} (t′ = {res['fail_step'] * scene.dt:.6g})"
-    title = (f"a′ = {args.a:g}, f′ = {args.f:g}" + ("" if scene.forcing else " (forcing off)")
-             + f", {scene.damping} damping b′ = {scene.b:g}, {scene.network.rule} "
-             + "-".join(map(str, scene.network.layers)) + f", {scene.integrator} dt = {scene.dt:g}")
-    radii_figure(out_dir / "radii.png", res["times"], res["positions"], network, a=args.a, f=args.f,
-                 phase=res["phase"], forcing=scene.forcing, title=title, note=note)
+        failed = int(res["status"]) != 0
+        note = ""
+        if failed:
+            note = f"blew up: {res['reason']} (t′ = {res['fail_step'] * scene.dt:.6g})"
+        elif res["interrupted"]:
+            note = f"interrupted at t′ = {res['times'][-1]:.6g}"
+        title = (f"a′ = {args.a:g}, f′ = {args.f:g}" + ("" if scene.forcing else " (forcing off)")
+                 + f", {scene.damping} damping b′ = {scene.b:g}, {scene.network.rule} "
+                 + "-".join(map(str, scene.network.layers)) + f", {scene.integrator} dt = {scene.dt:g}")
+        radii_figure(out_dir / "radii.png", res["times"], res["positions"], network, a=args.a, f=args.f,
+                     phase=res["phase"], forcing=scene.forcing, title=title, note=note)
     if failed:
         print(f"drop-env simulate: the run blew up: {res['reason']} (t′ = {res['fail_step'] * scene.dt:.6g}); "
               f"wrote the {len(res['times'])} sample(s) recorded before it to {out_dir}. "
               "A smaller --dt or a smaller --a may keep it finite.", file=sys.stderr)
         return 1
+    if res["interrupted"]:
+        print(f"drop-env simulate: interrupted at t′ = {res['times'][-1]:.6g} of {n * scene.dt:g}; wrote the "
+              f"{len(res['times'])} sample(s) recorded until then to {out_dir}", file=sys.stderr)
+        return 130
     if not args.quiet:
         print(f"wrote {out_dir / 'run.npz'}, {out_dir / 'scene.json'}, {out_dir / 'radii.png'} "
               f"({int(res['rhs_evals']):,} force evaluations)", file=sys.stderr)
