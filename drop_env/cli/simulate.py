@@ -137,10 +137,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     model.add_argument("--atol", type=_number(0.0, strict=True, hint="; e.g. --atol 1e-9"), default=Scene.atol,
                        help="absolute tolerance of --adaptive")
     model.add_argument("--start", choices=STARTS, default="lattice",
-                       help="lattice: layer k on the circle of radius k, the paper's start (pre-stressed: its "
-                            "release rings for hundreds of time units, part of what the paper's runs show); "
-                            "relaxed: the static equilibrium (the environments' start, so that an episode sees "
-                            "the agent's forcing rather than that ringing)")
+                       help="lattice: layer k on the circle of radius k, the paper's start, kept as the "
+                            "default so that runs compare with its figures (pre-stressed: a ring spring starts "
+                            "at 2k sin(π/n) of its rest length, so the release itself moves the network); "
+                            "relaxed: the static equilibrium, at rest until forced (the environments' start)")
     model.add_argument("--no-forcing", action="store_true", help="switch the radial forcing off (a′ is ignored)")
     model.add_argument("--min-stretch", type=_number(0.0, strict=True, hint="; e.g. --min-stretch 0.05"), default=Stability().min_stretch,
                        help="blow-up floor: a spring shorter than this fraction of its rest length stops the run")
