@@ -13,9 +13,12 @@ vector env's info of the last step (empty after reset).
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from drop_env.envs.checks import integer
 
 
 @dataclass
@@ -39,29 +42,34 @@ def forcing_to_action(env_id: str, a: float, f: float, env_kwargs: dict | None =
 
     cfg = EnvConfig(**split_kwargs(EnvConfig, dict(env_kwargs or {}))[0])
     u = []
-    for name, value, (lo, hi) in (("a′", a, cfg.a_range), ("f′", f, cfg.f_range)):
+    for name, value, key, (lo, hi) in (("a′", a, "a_range", cfg.a_range), ("f′", f, "f_range", cfg.f_range)):
         if not lo <= value <= hi:
-            raise ValueError(f"{name}={value} is outside the env's range [{lo}, {hi}]")
+            raise ValueError(f"{name}={value} is outside the env's {key} [{lo}, {hi}]; give a value in it "
+                             f"(or widen {key} with --env-kwargs)")
         u.append(-1.0 if hi == lo else 2.0 * (value - lo) / (hi - lo) - 1.0)
     return np.array(u, np.float32)
 
 
 @dataclass
 class ConstantPolicy:
-    """The same action for every member and every step."""
+    """The same action for every member and every step; ``forcing`` is the (a′, f′) the
+    env maps it to, where known."""
 
     action: tuple[float, float]
     name: str = "constant"
+    forcing: tuple[float, float] | None = None
 
     def __post_init__(self):
-        u = np.asarray(self.action, float)
-        if u.shape != (2,) or not np.all(np.abs(u) <= 1.0):
+        ok = (np.shape(self.action) == (2,)
+              and all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in self.action))
+        if not ok or not np.all(np.abs(np.asarray(self.action, float)) <= 1.0):
             raise ValueError(f"action={self.action!r} must be two numbers in [-1, 1]")
+        self.action = (float(self.action[0]), float(self.action[1]))
 
     @classmethod
     def from_forcing(cls, env_id: str, a: float, f: float, env_kwargs: dict | None = None, name: str = "constant"):
         u = forcing_to_action(env_id, a, f, env_kwargs)
-        return cls((float(u[0]), float(u[1])), name)
+        return cls((float(u[0]), float(u[1])), name, forcing=(float(a), float(f)))
 
     def start(self, n: int, env=None) -> None:
         self._actions = np.tile(np.asarray(self.action, np.float32), (n, 1))
@@ -108,8 +116,7 @@ def grid_search_constant(env_id: str, env_kwargs: dict | None = None, na: int = 
     unseen), and return the cell of the highest return."""
     from .rollouts import run_episodes
 
-    if not (isinstance(na, int) and isinstance(nf, int) and na >= 1 and nf >= 1):
-        raise ValueError(f"grid na={na!r}, nf={nf!r} must be integers >= 1")
+    na, nf = integer("na", na, low=1, hint="grid points over a′"), integer("nf", nf, low=1, hint="grid points over f′")
     ua, uf = np.meshgrid(np.linspace(-1, 1, na), np.linspace(-1, 1, nf), indexing="ij")
     grid = np.stack([ua.ravel(), uf.ravel()], axis=-1).astype(np.float32)
     cells = GridPolicy(grid)
@@ -117,7 +124,8 @@ def grid_search_constant(env_id: str, env_kwargs: dict | None = None, na: int = 
     best = int(np.argmax(ep.returns))
     a_vals, f_vals = cells.forcing[0].reshape(na, nf)[:, 0], cells.forcing[1].reshape(na, nf)[0]
     i, j = divmod(best, nf)
-    policy = ConstantPolicy((float(grid[best, 0]), float(grid[best, 1])), name="best-constant")
+    policy = ConstantPolicy((float(grid[best, 0]), float(grid[best, 1])), name="best-constant",
+                            forcing=(float(a_vals[i]), float(f_vals[j])))
     return GridSearch(policy, a_vals, f_vals, ep.returns.reshape(na, nf), float(a_vals[i]), float(f_vals[j]),
                       float(ep.returns[best]))
 
@@ -150,8 +158,8 @@ class SweepHoldController:
         levels = np.asarray(list(self.a_levels) + list(self.f_levels), float)
         if not len(self.a_levels) or not len(self.f_levels) or np.any(np.abs(levels) > 1):
             raise ValueError(f"a_levels={self.a_levels}, f_levels={self.f_levels} must be non-empty, in [-1, 1]")
-        if not (isinstance(self.dwell, int) and self.dwell >= 1 and isinstance(self.patience, int) and self.patience >= 1):
-            raise ValueError(f"dwell={self.dwell!r} and patience={self.patience!r} must be integers >= 1")
+        self.dwell = integer("dwell", self.dwell, low=1, hint="steps at each candidate, e.g. 6")
+        self.patience = integer("patience", self.patience, low=1, hint="steps without a gain, e.g. 6")
         self.candidates = np.array([(a, f) for a in self.a_levels for f in self.f_levels], np.float32)
 
     @classmethod

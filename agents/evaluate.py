@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import numbers
 import sys
 
 import numpy as np
@@ -57,8 +58,9 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
              progress: bool = False) -> dict:
     """Score ``policies[s]`` on the episodes of seed s (one policy per seed: the same
     object repeated for a baseline, one trained run per seed for PPO)."""
-    if not (isinstance(episodes, int) and episodes >= 1):
+    if isinstance(episodes, bool) or not isinstance(episodes, numbers.Integral) or episodes < 1:
         raise UserError(f"--episodes {episodes!r} must be an integer >= 1")
+    episodes = int(episodes)
     runs = [run_episodes(env_id, p, episodes, EVAL_SEED + 1000 * s, env_kwargs, progress)
             for s, p in enumerate(policies)]
     out = summarize([r.returns for r in runs])
@@ -70,6 +72,9 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
         "mean_length": float(steps.mean()),
         "blow_ups": int(sum(r.blew_up.sum() for r in runs)),
     })
+    forcing = getattr(policies[0], "forcing", None)
+    if forcing is not None:
+        out["forcing"] = {"a": forcing[0], "f": forcing[1]}
     return out
 
 
@@ -89,14 +94,21 @@ def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dic
         elif name == "sweep":
             p = baselines.SweepHoldController()
         elif name == "best-constant":
-            p = baselines.grid_search_constant(env_id, env_kwargs, progress=progress).policy
+            g = baselines.grid_search_constant(env_id, env_kwargs, progress=progress)
+            p = g.policy
+            if progress:
+                print(f"best-constant: a′ = {g.best_a:g}, f′ = {g.best_f:g}, the best of a {g.a.size} × {g.f.size} grid "
+                      f"of constant forcings (return {g.best_return:.2f} on a training-seed episode)", file=sys.stderr)
         else:
             try:
                 a, f = (float(v) for v in name.split(":", 1)[1].split(","))
             except ValueError:
                 raise UserError(f"--policy {name!r}: write constant:A,F with the forcing a′ and f′, "
                                 "e.g. constant:4.0,1.5") from None
-            p = baselines.ConstantPolicy.from_forcing(env_id, a, f, env_kwargs)
+            try:
+                p = baselines.ConstantPolicy.from_forcing(env_id, a, f, env_kwargs)
+            except ValueError as e:
+                raise UserError(f"--policy {name!r}: {e}") from None
         return [p] * seeds
     from .ppo import load_policy
 
@@ -125,7 +137,8 @@ def main(argv=None) -> int:
     except UserError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    print(f"{result['policy']} on {args.env}: return {result['mean']:.2f} ± {result['std']:.2f}, "
+    held = f" (a′ = {result['forcing']['a']:g}, f′ = {result['forcing']['f']:g})" if "forcing" in result else ""
+    print(f"{result['policy']}{held} on {args.env}: return {result['mean']:.2f} ± {result['std']:.2f}, "
           f"IQM {result['iqm']:.2f} over {result['seeds']} seeds × {result['episodes']} episodes "
           f"(task reward per step {result['task_per_step']:.3f}, {result['blow_ups']} blow-ups)")
     if args.json:

@@ -9,6 +9,7 @@ without a block), each block holds PPO's keyword arguments plus ``n_envs``,
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
@@ -17,14 +18,16 @@ DEFAULT_BLOCK = "default"
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 
 
-def _positive(name, value, kind=(int, float)):
+def _positive(name, value, kind=numbers.Real):
     if not (isinstance(value, kind) and not isinstance(value, bool) and value > 0):
-        raise ValueError(f"{name}={value!r} must be a positive {'integer' if kind is int else 'number'}")
+        raise ValueError(f"{name}={value!r} must be a positive {'integer' if kind is numbers.Integral else 'number'}")
+    return int(value) if kind is numbers.Integral else float(value)
 
 
 def _fraction(name, value):
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and 0 <= value <= 1):
+    if not (isinstance(value, numbers.Real) and not isinstance(value, bool) and 0 <= value <= 1):
         raise ValueError(f"{name}={value!r} must be a number in [0, 1]")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -51,13 +54,14 @@ class PPOConfig:
     env_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        # numbers stored as plain int / float (numpy scalars accepted): they go to YAML and SB3
         for name in ("n_envs", "n_timesteps", "n_steps", "batch_size", "n_epochs"):
-            _positive(name, getattr(self, name), int)
+            object.__setattr__(self, name, _positive(name, getattr(self, name), numbers.Integral))
         for name in ("learning_rate", "clip_range", "max_grad_norm"):
-            _positive(name, getattr(self, name))
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
         for name in ("gamma", "gae_lambda"):
-            _fraction(name, getattr(self, name))
-        if not (isinstance(self.ent_coef, (int, float)) and self.ent_coef >= 0):
+            object.__setattr__(self, name, _fraction(name, getattr(self, name)))
+        if not (isinstance(self.ent_coef, numbers.Real) and not isinstance(self.ent_coef, bool) and self.ent_coef >= 0):
             raise ValueError(f"ent_coef={self.ent_coef!r} must be a number >= 0")
         if self.batch_size > self.n_steps * self.n_envs:
             raise ValueError(f"batch_size={self.batch_size} exceeds a rollout of n_steps * n_envs = "

@@ -36,7 +36,10 @@ def run_episodes(env_id: str, policy, n: int, seed: int, env_kwargs: dict | None
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(desc=f"{policy.name} seed {seed}", unit="step", leave=False, file=sys.stderr)
+            # episodes run at most the env's time limit: the bar's total (none without a limit)
+            limit = getattr(env.unwrapped, "max_episode_steps", None) or getattr(env.spec, "max_episode_steps", None)
+            bar = tqdm(total=limit, desc=f"{policy.name}, {n} episodes from seed {seed}", unit="step", leave=False,
+                       file=sys.stderr)
         while running.any():
             actions = np.asarray(policy.act(obs, info), dtype=np.float32)
             obs, reward, terminated, truncated, info = env.step(actions)

@@ -130,3 +130,37 @@ def test_evaluate_command_writes_json(tmp_path, capsys):
     assert "IQM" in capsys.readouterr().out
     assert evaluate_main(["--env", "drop_env/Nope-v0"]) == 2
     assert "is not a registered" in capsys.readouterr().err
+
+
+def test_constant_policy_out_of_range_is_one_line(capsys):
+    assert evaluate_main(["--env", LOCK, "--policy", "constant:9,1.0", "--episodes", "1", "--seeds", "1",
+                          "--env-kwargs", json.dumps(SHORT)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--policy 'constant:9,1.0': a′=9.0 is outside the env's a_range [0.0, 8.0]" in err
+
+
+def test_best_constant_says_which_forcing_it_chose(capsys):
+    rc = evaluate_main(["--env", POLY, "--policy", "best-constant", "--episodes", "1", "--seeds", "1",
+                        "--env-kwargs", json.dumps(SHORT)])
+    assert rc == 0
+    captured = capsys.readouterr()
+    assert "best-constant: a′ = " in captured.err and "× 11 grid" in captured.err
+    assert "best-constant (a′ = " in captured.out
+
+
+def test_progress_bars_have_a_total(capsys):
+    run_episodes(LOCK, baselines.ConstantPolicy((0.0, 0.0)), 2, seed=5, env_kwargs=SHORT, progress=True)
+    err = capsys.readouterr().err
+    assert "0/10 [" in err  # the time limit is the bar's total
+
+
+def test_agents_take_numpy_numbers():
+    p = baselines.ConstantPolicy((np.float32(0.5), np.float64(-0.5)))
+    assert p.action == (0.5, -0.5)
+    c = baselines.SweepHoldController(dwell=np.int64(2), patience=np.int32(1))
+    assert (c.dwell, c.patience) == (2, 1)
+    r = evaluate(LOCK, [p], np.int64(1), SHORT)
+    assert r["episodes"] == 1
+    g = baselines.grid_search_constant(POLY, SHORT, na=np.int64(1), nf=np.int64(2))
+    assert g.returns.shape == (1, 2) and g.policy.forcing == (g.best_a, g.best_f)
+    assert PPOConfig(n_envs=np.int64(2), n_steps=8, batch_size=16, gamma=np.float32(0.5)).n_envs == 2
