@@ -164,3 +164,41 @@ def test_agents_take_numpy_numbers():
     g = baselines.grid_search_constant(POLY, SHORT, na=np.int64(1), nf=np.int64(2))
     assert g.returns.shape == (1, 2) and g.policy.forcing == (g.best_a, g.best_f)
     assert PPOConfig(n_envs=np.int64(2), n_steps=8, batch_size=16, gamma=np.float32(0.5)).n_envs == 2
+
+
+def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
+    """docs/BASELINES.md's prose comes from agents/results_report.md: every section of it
+    renders from a cache of runs (synthetic numbers here)."""
+    from agents import results as R
+    from agents.ppo import write_episodes
+
+    monkeypatch.setattr(R, "FIGURES", tmp_path / "figures")
+    cache = tmp_path / "cache"
+    ev = {"mean": 10.0, "std": 1.5, "iqm": 9.5, "median": 9.0, "seed_means": [9.0, 11.0], "seeds": 2, "episodes": 8,
+          "returns": [[1.0] * 8] * 2, "task_per_step": 0.05, "blow_ups": 0, "seconds": 12.3}
+    eps = [{"timesteps": 100 * k, "return": float(k), "length": 200} for k in range(1, 30)]
+    train_json = json.dumps({"wall_s": 40.0, "env_steps_per_s": 1000.0, "timesteps": 40960, "device": "cpu"})
+    for env_id in R.IDS:
+        d, sd = cache / R.short(env_id), cache / "sweep" / R.short(env_id)
+        d.mkdir(parents=True)
+        (d / "grid.json").write_text(json.dumps({"a": [0, 8], "f": [1.0, 2.0], "best_a": 8.0, "best_f": 1.0,
+                                                 "best_return": 120.3, "seconds": 44.0}))
+        for name in R.BASELINES + ("ppo", "ppo-tuned"):
+            (d / f"eval-{name}.json").write_text(json.dumps(ev))
+        (d / "tuned.json").write_text(json.dumps({"variant": "gamma 0.99"}))
+        (d / "onset.json").write_text(json.dumps({"first_above_0.01": 57, "first_above_0.5": 60}))
+        for run in [d / f"ppo-s{s}" for s in range(2)] + [d / "ppo-tuned-s1"] + [sd / n.replace(" ", "-") for n in R.SWEEP]:
+            run.mkdir(parents=True)
+            write_episodes(run / "episodes.csv", eps)
+            (run / "train.json").write_text(train_json)
+        for name in R.SWEEP:
+            (sd / f"eval-{name.replace(' ', '-')}.json").write_text(json.dumps(ev))
+    text = R.report(cache, 2)
+    for piece in ("# Baselines: PPO against random", "## drop_env/DropLocking-v0 (default target: target_ratio=1)",
+                  "| best constant (a′=8.00, f′=1.00) | 10.0 ± 1.5 |", "PPO, tuned: gamma 0.99 (2 seeds)",
+                  "first exceeds 0.01 at step 57", "The grid search held each of 2 × 2 constant forcings",
+                  "PPO training: 40960 env steps per seed, wall time 40–40 s", "Tuned PPO (gamma 0.99): wall time",
+                  "**Verdict:** at this budget PPO tuned (gamma 0.99) does NOT beat",
+                  "### Tuning sweep on drop_env/DropPolygon-v0", "![tuning sweep](figures/baselines_sweep_DropPolygon-v0.png)"):
+        assert piece in text, piece
+    assert "{" not in text and "<!--" not in text
