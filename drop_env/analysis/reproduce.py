@@ -7,6 +7,7 @@ a-priori tolerances (:class:`drop_env.analysis.locking.LockingParams`).
 """
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -22,6 +23,7 @@ from .regime_map import RegimeMap, Sweep, plot_regime_map, sweep_regimes
 
 TWO_PI = 2.0 * np.pi
 PAPER_DT = 1e-3
+TEMPLATES = Path(__file__).with_name("reproduce_report.md")  # the report's prose, filled from the results
 
 
 @dataclass(frozen=True)
@@ -185,13 +187,16 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     # 1. every reading on the paper's cases, at the study's step where it reads them as
     # the paper's dt does (verdicts only: the figures rerun the chosen reading with series)
     tables, case_lines = [], []
+    n_readings = len(readings(plan))
     for rd in readings(plan):
         t0 = time.time()
         rd, res, line = _run_reading(rd)
         case_lines.append(line)
         tables.append((rd, res, time.time() - t0))
         if progress:
-            print(f"reading {rd.name}: {_score(res)[0]}/{len(res)} agree ({time.time() - t0:.0f} s)", flush=True)
+            print(f"reading {len(tables)}/{n_readings} '{rd.name}' ({rd.says}): the locking class of "
+                  f"{_score(res)[0]} of the paper's {len(res)} cases agrees with the paper's ({time.time() - t0:.0f} s)",
+                  flush=True)
 
     # 2. the default scene: the reading that agrees most (ties: the earlier, simpler one)
     best = max(range(len(tables)), key=lambda k: (*_rank(tables[k][1]), -k))
@@ -204,8 +209,12 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
     sweep = Sweep(a=plan.map_a, f=plan.map_f, transient=plan.map_transient, window=plan.map_window,
                   perturbation=chosen_rd.run.perturbation, ramp=min(chosen_rd.run.ramp, plan.map_transient))
     t0 = time.time()
+    cached_before = _file_count(cache)
     rmap = sweep_regimes(replace(chosen_rd.scene, dt=map_dt), sweep, cache_dir=cache, progress=progress)
     map_seconds = time.time() - t0
+    # whether the map's chunks were computed now, so that the report's time says what it measured
+    written = _file_count(cache) - cached_before
+    map_cached = "no" if cached_before == 0 else ("yes" if written == 0 else "partly")
     marks = [(c.a, c.f * k, c.name.split("-")[0] + tail) for c in PAPER_CASES
              for k, tail in ((1.0, ""), (0.5, "/2"), (1 / TWO_PI, "/2π"))]
     plot_regime_map(rmap, figdir / "fig8_regime_map.png", marks=marks,
@@ -257,10 +266,14 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None) ->
                           for i in range(rmap.label.shape[0]) for j in range(rmap.label.shape[1])})
 
     text = _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt, rmap, map_seconds, hyp,
-                   counts, kinds_found, time.time() - t_start, ang)
+                   counts, kinds_found, time.time() - t_start, ang, out=str(out), map_cached=map_cached)
     path = out / "REPRODUCTION.md"
     path.write_text(text)
     return path
+
+
+def _file_count(folder: Path) -> int:
+    return sum(1 for p in folder.rglob("*") if p.is_file()) if folder.is_dir() else 0
 
 
 def _classes(res: list[CaseResult]) -> str:
@@ -268,160 +281,80 @@ def _classes(res: list[CaseResult]) -> str:
     return ", ".join(f"{names.count(n)}× {n}" for n in sorted(set(names), key=names.index))
 
 
-def _findings(tables, chosen_rd, rmap, ang) -> list[str]:
+def _templates() -> dict[str, str]:
+    """The report's prose blocks (reproduce_report.md beside this module), by name."""
+    return dict(re.findall(r"<!-- ([\w-]+) -->\n(.*?)\n<!-- end -->", TEMPLATES.read_text(), re.S))
+
+
+def _findings(T, tables, chosen_rd, rmap, ang) -> list[str]:
     """What reproduces and what does not, from the numbers of this run."""
     by = {rd.name: res for rd, res, _ in tables}
     total = sum(_score(res)[0] for res in by.values())
-    out = [f"- **Locking classes at the paper's points: {total} agreements over {len(by)} readings × "
-           f"{len(PAPER_CASES)} cases.** Classes per reading: "
-           + "; ".join(f"{name}: {_classes(res)}" for name, res in by.items()) + "."]
+    n_cases = len(PAPER_CASES)
+    out = [T["finding-locking"].format(total=total, readings=len(by), cases=n_cases,
+                                       classes="; ".join(f"{name}: {_classes(res)}" for name, res in by.items()))]
     base = by["base"]
     ring = [r for r in base if r.locking is not None and r.locking.kind == "aperiodic"]
     if ring:
-        peaks_ = ", ".join(f"{r.free_line:.3f}" for r in ring)
-        out.append(
-            f"- **Switch-on ringing.** Where the base reading is not locked ({len(ring)} cases), the strongest line "
-            f"that is not the forcing or a harmonic of it sits at f ≈ {peaks_} (cycles per unit time), "
-            "whatever f′: a slow free "
-            "mode of the network, kicked when the forcing is switched on at full amplitude. The cubic damping "
-            "of eq. 7 barely damps a small oscillation (its rate goes as the amplitude squared, so an "
-            "amplitude falls only like t^(−1/2)), and Fig. 9 shows the stroboscopic samples converging to one "
-            "value (f_n = f_p) over hundreds of time units, slower at small a′. The same cases with a′ ramped "
-            f"up over 50 time units (reading 'ramped'): {_classes(by['ramped'])}. The paper's quasi-periodic "
-            "case (a′ = 0.5) and its region 0 at small a′ are consistent with this ringing"
-            + ("; its f_p/2, f_p/4 and f_p/8 locks are seen at none of its points under any reading."
-               if total == 0 else "."))
+        out.append(T["finding-ringing"].format(n=len(ring), peaks=", ".join(f"{r.free_line:.3f}" for r in ring),
+                                               ramped=_classes(by["ramped"]),
+                                               tail=T["finding-ringing-none-agree"] if total == 0 else "."))
     eq7 = by["paper-eq7"]
-    out.append(f"- **Damping law.** eq. 7 taken literally (always attractive, not dissipative) blows up in "
-               f"{len(eq7) - _score(eq7)[1]}/{len(eq7)} cases; at these points 'relative' gives "
-               f"{_classes(by['relative'])} and 'axial' (base) {_classes(base)}.")
-    out.append(f"- **Connectivity.** 'sparse' (no triangulation of the outer strips) is floppy: "
-               f"{_classes(by['sparse'])}, with large quadrant imbalance (up to "
-               f"{max((r.symmetry.max_imbalance for r in by['sparse'] if r.symmetry), default=0):g}); "
-               f"'second-neighbours': {_classes(by['second-neighbours'])}.")
-    out.append(f"- **Start and perturbation.** relaxed start: {_classes(by['relaxed'])}; perturbation 0.1: "
-               f"{_classes(by['perturbation 0.1'])}; 0.001: {_classes(by['perturbation 0.001'])}. In the base "
-               f"reading {sum(bool(r.symmetry and r.symmetry.symmetric) for r in base)}/{len(base)} cases stay "
-               "quadrant-symmetric over the whole window (masses within 0.05 rad of an axis split).")
+    out.append(T["finding-damping"].format(blown=len(eq7) - _score(eq7)[1], cases=len(eq7),
+                                           relative=_classes(by["relative"]), base=_classes(base)))
+    out.append(T["finding-connectivity"].format(
+        sparse=_classes(by["sparse"]), second=_classes(by["second-neighbours"]),
+        imbalance=max((r.symmetry.max_imbalance for r in by["sparse"] if r.symmetry), default=0)))
+    out.append(T["finding-start"].format(relaxed=_classes(by["relaxed"]), p1=_classes(by["perturbation 0.1"]),
+                                         p001=_classes(by["perturbation 0.001"]), cases=len(base),
+                                         symmetric=sum(bool(r.symmetry and r.symmetry.symmetric) for r in base)))
     angr = by["f′ angular"]
-    dom = ", ".join(f"{r.locking.ratio:.2f}" for r in angr if r.locking is not None)
-    imb = ", ".join(f"{r.symmetry.max_imbalance:g}" for r in angr if r.symmetry is not None)
-    amp = ", ".join(f"{r.amplitude:.2f}" for r in angr)
-    out.append(
-        "- **f′ as an angular frequency.** At f = f′/(2π) the response is violent: the rms of the outer "
-        f"radius is {amp} (the outer ring's radius is 3), masses pass through the centre, the network folds "
-        f"and tangles (fig2_angular_reading.png) and the quadrant symmetry is lost (max imbalance {imb}). Its "
-        f"dominant line sits at {dom} f_p, so f_p/2 does dominate some of the Fig. 2–3 points, as the issue's "
-        f"quick check saw, but the classifier finds no p/q within tolerance ({_classes(angr)}), and a folded "
-        "tangle is not the paper's polygonal oscillation. The rescaled-frequency hypothesis therefore explains "
-        "where a sub-harmonic, symmetry-breaking response appears in this model, not the paper's clean "
-        f"locks and polygons. Reading 'f′/π': {_classes(by['f′/π'])}.")
+    out.append(T["finding-angular"].format(
+        amplitude=", ".join(f"{r.amplitude:.2f}" for r in angr),
+        imbalance=", ".join(f"{r.symmetry.max_imbalance:g}" for r in angr if r.symmetry is not None),
+        dominant=", ".join(f"{r.locking.ratio:.2f}" for r in angr if r.locking is not None),
+        classes=_classes(angr), over_pi=_classes(by["f′/π"])))
     hr = by["f′/2"]
-    out.append(f"- **f′ with a time unit twice the paper's (f = f′/2).** The map has a band of f_n = f_p/2 near "
-               f"f ≈ 0.7 ≈ 1.38/2, which suggested this reading; at the paper's points it gives {_classes(hr)} "
-               f"(agreeing with the paper in {_score(hr)[0]}/{len(hr)}); see the table and "
-               "fig2_half_frequency_reading.png.")
-    out.append("- **Regime map.** The map of the default scene (below) shows the classes "
-               + ", ".join(f"`{k}`" for k in sorted(set(rmap.kinds.ravel()))) +
-               "; read the hypothesis table below for the paper's points at f′, f′/(2π), f′/π and f′/2.")
+    out.append(T["finding-half"].format(classes=_classes(hr), agree=_score(hr)[0], cases=len(hr)))
+    out.append(T["finding-map"].format(kinds=", ".join(f"`{k}`" for k in sorted(set(rmap.kinds.ravel())))))
     inv = [r.inverted.lobes for r in base if r.inverted is not None and r.inverted.found]
-    out.append(f"- **Shapes.** In the base reading {len(inv)}/{len(base)} cases show an inverted outer-layer "
-               f"pair within a motion period, with lobe counts {sorted(inv)}; an 8-lobe pattern there is the "
-               "spoke pattern of the triangulated lattice breathing unevenly, not a polygon of the drop.")
+    out.append(T["finding-shapes"].format(n=len(inv), cases=len(base), lobes=sorted(inv)))
     return out
 
 
 def _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt, rmap, map_seconds, hyp, counts,
-            kinds_found, seconds, ang) -> str:
-    L = []
-    w = L.append
-    w("# Reproduction of the paper's results\n")
-    w("Generated by `python -m drop_env reproduce --out docs`" + (" --quick (a smoke-test size: "
-      "short runs, small map; not the study)" if quick else "") + f" in {seconds / 60:.1f} min "
-      f"(the regime map took {map_seconds / 60:.1f} min of it; a map read back from the cache takes "
-      "seconds, a fresh one about 18 min on 2 shared cores). "
-      "Every class below is the locking classifier's verdict (`drop_env.analysis.locking`, tolerances fixed "
-      "a priori: stroboscopic mismatch < 0.05 at 8 phases of the forcing period, q ≤ 16; quasi-periodic needs "
-      "≥ 90 % of the spectral power in lines, a dominant peak stable between the halves of the window within "
-      "one bin, and a closed return map of maxima). No tolerance was changed to make a case pass.\n")
-    w("Each case is run from t′ = 0 with the forcing switched on at once (as in the paper), "
-      f"{plan.transient:g} time units are discarded and the next {plan.window:g} analysed, sampled every 0.02; "
-      f"RK4, dt = {plan.case_dt:g} or the paper's 0.001 (see 'Step sizes' below), b′ = 1. The locking is read on the radius of the outer layer's first mass "
-      "(mass 26, angle 0). Symmetry is the paper's quadrant count over the window with masses within "
-      "0.05 rad of an axis counted half on each side (`drop_env.analysis.shapes`; `asym k` gives the largest "
-      "|count − N/4| seen); `inv n-lobe` means an inverted pair of outer-layer shapes "
-      "(pattern correlation ≤ −0.8) within one motion period.\n")
-    w("## Summary\n")
-    for line in _findings(tables, chosen_rd, rmap, ang):
-        w(line)
-    w("")
-    w("## Readings and the paper's cases\n")
-    w("| reading | what changes | classes agreeing | blow-ups | time |\n|---|---|---|---|---|")
+            kinds_found, seconds, ang, *, out, map_cached: str) -> str:
+    """The report; ``map_cached`` is "no", "partly" or "yes" (the map's chunks read back)."""
+    T = _templates()
+    map_note = {"no": T["map-fresh"], "partly": T["map-partly-cached"], "yes": T["map-cached"]}[map_cached]
+    L = [T["header"].format(out=out, quick_flag=" --quick" if quick else "", quick_note=T["quick"] if quick else "",
+                            minutes=seconds / 60,
+                            map_note=map_note.format(minutes=map_seconds / 60), transient=plan.transient,
+                            window=plan.window, case_dt=plan.case_dt), "", "## Summary\n"]
+    L += _findings(T, tables, chosen_rd, rmap, ang)
+    L += ["", T["readings"]]
     for rd, res, sec in tables:
         ok, alive = _score(res)
-        w(f"| {rd.name} | {rd.says} | {ok}/{len(res)} | {len(res) - alive} | {sec:.0f} s |")
-    w("")
+        L.append(f"| {rd.name} | {rd.says} | {ok}/{len(res)} | {len(res) - alive} | {sec:.0f} s |")
+    L.append("")
     for rd, res, _ in tables:
-        w(f"### {rd.name}: {rd.says}\n")
-        w(_table(res))
-        w("")
-    w("## The default scene\n")
+        L += [f"### {rd.name}: {rd.says}\n", _table(res), ""]
     ok, _ = _score(chosen)
-    w(f"Chosen by the evidence: **{chosen_rd.name}** ({chosen_rd.says}), the reading whose locking classes "
-      f"agree with the paper most often ({ok}/{len(chosen)}; ties go to the earlier reading in the list, the "
-      "base reading first, because it is the natural reading of the paper: the triangulated lattice and the "
-      "only damping law that is both dissipative and objective). The figures and the map use it.\n")
+    L += [T["default-scene"].format(name=chosen_rd.name, says=chosen_rd.says, agree=ok, cases=len(chosen)) + "\n"]
     base_rd = tables[0][0]
     if chosen_rd.scene == base_rd.scene and chosen_rd.name != base_rd.name:
-        w(f"The scene itself (network, damping law, start) is the base one: '{chosen_rd.name}' differs from "
-          "the base reading only in how the paper's f′ is mapped to the model's frequency, and it was "
-          "added to the study after the regime map showed where the sub-harmonic band lies. Its agreement "
-          f"({ok}/{len(chosen)}) is a hypothesis the data suggest, not a reproduction; the default Scene() is "
-          "unchanged (triangulated, axial, lattice start), and only the figures below use this reading of f′.\n")
-    w("## Step sizes\n")
-    w(f"The cases run at dt = {plan.case_dt:g} where that reads them as the paper's 0.001 does: "
-      "`benchmarks/work_precision.py` (docs/PERFORMANCE.md) finds every class, lobe count and spectrum peak "
-      "of the eight cases unchanged at every RK4 step up to 0.05 in the base reading and recommends 0.02 for "
-      "derived results. Every reading is checked here, case by case (class, symmetry, inverted pair, lobes), "
-      "and runs at 0.001 where any verdict differs:\n")
-    for line in case_lines:
-        w(f"- {line}")
-    w("\nFor the map a step larger than the paper's is used only where it was measured to change no class:\n")
-    for line in dt_lines:
-        w(f"- {line}")
-    w(f"\nThe map uses dt = {map_dt:g}.\n")
-    w("## Regime map (paper Fig. 8)\n")
+        L += [T["default-scene-is-base"].format(name=chosen_rd.name, agree=ok, cases=len(chosen)) + "\n"]
+    L += [T["step-sizes"].format(case_dt=plan.case_dt) + "\n"]
+    L += [f"- {line}" for line in case_lines]
+    L += ["\n" + T["step-sizes-map"] + "\n"]
+    L += [f"- {line}" for line in dt_lines]
+    L += ["\n" + T["step-sizes-chosen"].format(map_dt=map_dt) + "\n"]
     a, f = rmap.sweep.a_values, rmap.sweep.f_values
-    w(f"![regime map](figures/fig8_regime_map.png)\n\n{a.size}×{f.size} grid, a′ ∈ [{a[0]:g}, {a[-1]:g}], "
-      f"f′ ∈ [{f[0]:g}, {f[-1]:g}], transient {rmap.sweep.transient:g}, window {rmap.sweep.window:g}, "
-      f"perturbation {rmap.sweep.perturbation:g}, {map_seconds / 60:.1f} min. Labels as in the paper "
-      "(0 aperiodic, 1 f_n = f_p, 2 f_p/2, 3 f_p/4, 4 quasi-periodic) plus 5 for other p/q (the paper's "
-      "f_p/8 among them) and black for blow-ups. Points: "
-      + ", ".join(f"{k}: {v}" for k, v in counts.items()) + ".\n")
-    w("Locking ratios found anywhere on the map: " + ", ".join(f"`{k}`" for k in kinds_found) + ".\n")
-    w("## The rescaled-frequency hypothesis\n")
-    w("If the paper's f′ were an angular frequency (or its time unit differed by 2π), its points would sit "
-      "at f′/(2π); the issue's quick check saw f_n = f_p/2 near f′ ≈ 0.4 ≈ 2 · 1.38/(2π). The readings "
-      "'f′ angular', 'f′/π' and 'f′/2' run the cases there (at the steps under 'Step sizes') with the study's transient; the map "
-      f"(shorter transient, {rmap.sweep.transient:g}, so slowly settling points still ring there), read at the "
-      "nearest grid point:\n")
-    w("\n".join(hyp))
-    w("")
-    w("## Figures\n")
-    for name, cap in (
-            ("fig2_f_half.png", "Fig. 2: radii of one mass per layer and spectra for a′ = 4.8, f′ = 1.38; most "
-                                "inverted pair of shapes for a′ = 4.8 and 3.6"),
-            ("fig3_f_quarter.png", "Fig. 3: the same for a′ = 2.2, f′ = 1.38"),
-            ("fig4_f_eighth_spectrum.png", "Fig. 4: spectra for a′ = 7.12, f′ = 1.22"),
-            ("fig5_quasi_periodic.png", "Fig. 5: series, spectrum and return map of maxima for a′ = 0.5, f′ = 1.33"),
-            ("fig6_asymmetric.png", "Fig. 6: shapes and quadrant counts for (2, 1.8) and (2.92, 1.22)"),
-            ("fig7_xy_outer_mass.png", "Fig. 7: y′ against x′ of an outer mass for (3.2, 1.22) and (2.2, 1.38)"),
-            ("network_a4.8_f1.38.gif", "multimedia view: the network over four forcing periods, a′ = 4.8, f′ = 1.38"),
-            ("fig9_switch_on_ringing.png", "Fig. 9 (not in the paper): the outer-mass radius once per forcing "
-                                           "period from the switch-on, for every case"),
-            ("fig2_angular_reading.png", "Fig. 2's points under the reading 'f′ angular' (model f = 1.38/2π = 0.22)"),
-            ("network_a4.8_f1.38_angular.gif", "multimedia view of the same, two forcing periods"),
-            ("fig2_half_frequency_reading.png", "Fig. 2's points under the reading 'f′/2' (model f = 0.69)"),
-            ("network_a4.8_f1.38_half.gif", "multimedia view of the same, four forcing periods")):
-        w(f"**{cap}.** The panel titles give the class the model shows.\n\n![{name}](figures/{name})\n")
+    L += [T["regime-map"].format(na=a.size, nf=f.size, a0=a[0], a1=a[-1], f0=f[0], f1=f[-1],
+                                 transient=rmap.sweep.transient, window=rmap.sweep.window,
+                                 perturbation=rmap.sweep.perturbation, minutes=map_seconds / 60,
+                                 counts=", ".join(f"{k}: {v}" for k, v in counts.items()),
+                                 kinds=", ".join(f"`{k}`" for k in kinds_found)) + "\n"]
+    L += [T["hypothesis"].format(transient=rmap.sweep.transient) + "\n", "\n".join(hyp), ""]
+    L += [T["figures"] + "\n"]
     return "\n".join(L) + "\n"
