@@ -3,6 +3,9 @@
 PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+# Written after a successful install: the install runs again only when pyproject.toml
+# is newer than it (or the venv is new), not on every `make test`.
+STAMP := $(VENV)/.installed
 
 .PHONY: install train simulate test bench clean
 
@@ -10,9 +13,12 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 
-install: $(BIN)/python
+$(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install torch==2.13.0
 	$(BIN)/pip install -e ".[dev]"
+	touch $@
+
+install: $(STAMP)
 
 train: install
 	$(BIN)/python train.py
