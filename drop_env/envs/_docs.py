@@ -5,9 +5,9 @@ ACTION = """
     ## Action space
 
     ``Box(-1, 1, (2,), float32)``: u = (u_a, u_f). Each is clipped to [-1, 1] (values
-    outside are legal and clipped, NaN/inf or another shape raise ``ValueError``) and
-    mapped linearly, a′ = a_min + (u_a + 1)/2 (a_max − a_min) and likewise f′ in
-    ``f_range``. The forcing a′ sin φ ĉ_i then acts for one control interval
+    outside are legal and clipped, NaN/inf or another shape raise ``ValueError``, a
+    complex, boolean or string action ``TypeError``) and mapped linearly,
+    a′ = a_min + (u_a + 1)/2 (a_max − a_min) and likewise f′ in ``f_range``. The forcing a′ sin φ ĉ_i then acts for one control interval
     (``control_interval`` of simulated time, ``round(control_interval / dt)`` substeps);
     φ advances by 2π f′ dt per substep and is continuous across steps, so a change of f′
     never makes the force jump.
@@ -30,8 +30,9 @@ OBSERVATION = """
     ``obs_mode="full"``: positions (N×2), velocities (N×2) of all masses, then sin φ, cos φ,
     a′, f′ (4N + 4 entries). Every entry is clipped to ±1e6 so it stays finite in float32.
     ``reset(seed=...)`` starts at the ``start`` configuration (default: the static
-    equilibrium) with every free mass coordinate displaced by N(0, perturbation²), drawn
-    from the env's ``np_random``, at rest and at phase 0.
+    equilibrium, at rest until forced, rather than the pre-stressed lattice) with every
+    free mass coordinate displaced by N(0, perturbation²), drawn from the env's
+    ``np_random``, at rest and at phase 0.
 """
 
 EPISODE_END = """
@@ -62,14 +63,17 @@ ARGUMENTS = """
     ``obs_mode="features"``, ``control_cost=0.0``, ``instability_penalty=10.0``,
     ``backend="numba"``, ``stability=Stability()``, ``render_size=(400, 400)``,
     ``render_mode=None | "rgb_array" | "human"``. An unknown keyword raises ``TypeError``,
-    a bad value ``ValueError`` naming the accepted range.
+    a bad value ``ValueError`` naming the accepted range (``TypeError`` for a value of the
+    wrong type; numpy scalars are numbers).
 
     ``metadata["render_fps"]`` is one frame per control interval in simulated real time,
     ``max(1, round(1 / control_interval))``. ``"human"`` shows frames in a matplotlib
     window; on a headless (Agg) backend it warns once and shows nothing.
 
     Vector envs (``gymnasium.make_vec(id, num_envs=n, vectorization_mode=
-    "vector_entry_point")``) take the same keywords, step all n members in one kernel call,
-    and autoreset in SAME_STEP mode; seeded with s they equal n single envs seeded s, s+1,
-    ..., step by step. For stable-baselines3 use :func:`drop_env.envs.sb3.make_sb3_vec_env`.
+    "vector_entry_point")``) take the same keywords and ``autoreset_mode`` (NEXT_STEP,
+    Gymnasium's default; SAME_STEP; DISABLED), step all n members in one kernel call, and
+    give Gymnasium's ``_key`` info masks; seeded with s they equal Gymnasium's
+    SyncVectorEnv over n single envs seeded s, s+1, ..., step by step. For
+    stable-baselines3 use :func:`drop_env.envs.sb3.make_sb3_vec_env`.
 """
