@@ -216,3 +216,10 @@ def test_interrupted_run_writes_what_it_recorded(tmp_path):
         np.testing.assert_array_equal(z["positions"][-1], z["final_positions"])
     assert json.loads((out / "scene.json").read_text())["interrupted"] is True
     assert (out / "radii.png").exists()
+
+
+def test_reproduce_help_is_plain_text(capsys):
+    assert main(["reproduce", "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "``" not in text and ":func:" not in text
+    assert "--quick" in text and "min" in text

@@ -1,9 +1,13 @@
-"""``drop-env reproduce``: the paper's figures, its regime map and the reproduction study.
+"""drop-env reproduce: the paper's figures, its regime map and the reproduction study.
 
-Writes ``DIR/REPRODUCTION.md`` and ``DIR/figures/*.png|gif``; the regime map's chunks are
-cached in ``DIR/.cache`` (or ``--cache``), so an interrupted run resumes. ``--out docs``
-regenerates the project's own report. About 30 minutes on 2 cores; ``--quick`` is a
-few-minute smoke test of the same pipeline whose numbers are not the study's.
+Writes OUT/REPRODUCTION.md and OUT/figures/*.png|gif. The regime map's chunks are cached
+in OUT/.cache (or --cache), so an interrupted run resumes and a rerun reads the map back.
+--out docs regenerates the project's own report.
+
+Measured on this project's dev machine (2 cores shared with other jobs): 23 min from
+empty caches (numba's and the map's; the map takes 16.5 of them), 2.3 min with the map
+read back from the cache; --quick, a smoke test of the same pipeline whose numbers are
+not the study's, 47 s with numba's cache warm.
 """
 from __future__ import annotations
 
