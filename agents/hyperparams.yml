@@ -9,8 +9,7 @@
 # a short horizon (gamma 0.95) suffices; the observation mixes radii deviations of ~0.01
 # with a′ up to 8, so observations are normalised; rewards lie in [0, 1] (a blow-up -10),
 # so they are not. A rollout of 16 x 128 steps is ~10 episodes; 40960 steps (20 rollouts)
-# are the budget of docs/BASELINES.md and take `python train.py` ~40 s on 2 cores with the
-# current kernel (~6 minutes under heavy load with the earlier one).
+# are the budget of docs/BASELINES.md, whose runs took 28-174 s each on 2 shared cores.
 default: &default
   policy: MlpPolicy
   n_envs: 16
