@@ -123,8 +123,9 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
             raise UserError(f"--resume {args.resume!r} has no config.yaml; give the folder a train.py run wrote")
         fixed = sorted(given - set(RESUME_OPTIONS))
         if fixed:
-            raise UserError(f"--resume continues the run as its config.yaml says; {', '.join('--' + n.replace('_', '-') for n in fixed)} "
-                            f"cannot change it (with --resume give only {', '.join('--' + n.replace('_', '-') for n in RESUME_OPTIONS[1:])})")
+            flags = lambda names: ", ".join("--" + n.replace("_", "-") for n in names)  # noqa: E731
+            raise UserError(f"--resume continues the run as its config.yaml says; {flags(fixed)} cannot change it "
+                            f"(with --resume give only {flags(RESUME_OPTIONS[1:])})")
         try:
             run = yaml.safe_load((run_dir / "config.yaml").read_text())
             run["hyperparams"] = PPOConfig.from_dict(run["hyperparams"]).to_dict()  # checked again

@@ -177,7 +177,7 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
     os.replace(pointer, root / LATEST)
     _fsync(root)
     older = [p for p in checkpoints(run_dir) if _step_of(p) < model.num_timesteps and checkpoint_problem(p) is None]
-    keep = {final} | set(older[:1])
+    keep = {final} | set(older[:KEEP - 1])
     for p in root.iterdir():
         if p.is_dir() and p.name.startswith("step-") and p not in keep:
             shutil.rmtree(p, ignore_errors=True)
@@ -252,7 +252,7 @@ def load_latest(run_dir: Path, device: str, tensorboard_log: str | None, log=pri
             except Exception as e:  # noqa: BLE001  (a file that checks out but does not load: say so, go on)
                 problem = f"{type(e).__name__}: {e}"
         problems.append(f"{path.name}: {problem}")
-        log(f"checkpoint {path.name} is unusable ({problem}); trying the one before it")
+        log(f"checkpoint {path.name} is unusable ({problem})")
     if problems:
         raise CheckpointError(f"no checkpoint of {run_dir} is usable ({'; '.join(problems)})")
     return None
