@@ -1,10 +1,13 @@
-"""Sweeps on a Ray cluster (a local one on 2 CPUs, started once for this module): the
-same map and the same cache as the local run, bit for bit; a killed driver resumes from
-the cache computing only what is missing; a killed worker's chunk is run again; each
-task runs as many numba threads as it has CPUs. And nothing imports ray unless asked."""
+"""Sweeps and tuning on a Ray cluster (a local one on 2 CPUs, started once for this
+module): the same map and the same cache as the local run, bit for bit; a killed driver
+resumes from the cache computing only what is missing; a killed worker's chunk is run
+again; each task runs as many numba threads as it has CPUs; a Tune run of 2 variants x 2
+seeds lands in the results. And nothing imports ray unless asked."""
 from __future__ import annotations
 
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -128,7 +131,7 @@ def test_a_task_runs_as_many_numba_threads_as_it_has_cpus(cluster, cpus):
 def test_drop_env_agents_and_a_local_sweep_never_import_ray(tmp_path):
     code = textwrap.dedent(f"""
         import sys
-        import drop_env, agents, agents.results, drop_env.cli
+        import drop_env, agents, agents.results, agents.tune, drop_env.cli
         from drop_env import Scene
         from drop_env.analysis.regime_map import Sweep, sweep_regimes
         from drop_env.analysis.case_runs import run_cases
@@ -142,3 +145,61 @@ def test_drop_env_agents_and_a_local_sweep_never_import_ray(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
                          env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr[-2000:]
+
+
+# -- PPO tuning on Tune ---------------------------------------------------------------------
+ENV = "drop_env/DropLocking-v0"
+# 4 members x 16 steps = 64 env steps a rollout, 10-step episodes of 0.1 time units, the
+# numpy reference backend (no compilation): a trial of 192 steps takes seconds.
+TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 192, "n_steps": 16, "batch_size": 32, "n_epochs": 2,
+        "policy_kwargs": {"net_arch": [16]}, "normalize": {"norm_obs": True, "norm_reward": False},
+        "env_kwargs": {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}}
+
+
+@pytest.mark.slow  # ~45 s: four train.py processes on 2 CPUs
+def test_a_tune_run_of_two_variants_by_two_seeds_lands_in_the_results(cluster, tmp_path):
+    import yaml
+
+    from agents.ppo import load_policy, read_episodes
+    from agents.tune import Setup, tune_ppo
+
+    config = tmp_path / "tiny.yml"
+    config.write_text(yaml.safe_dump({ENV: TINY}))
+    setup = Setup(ENV, str(config), str(tmp_path / "tune"), timesteps=192, checkpoint_every=64, eval_episodes=2,
+                  cpus=1)
+    space = {"learning_rate": {"loguniform": [1e-4, 1e-3]}, "gamma": {"choice": [0.9, 0.99]}}
+    report = tune_ppo(setup, space, samples=2, seeds=2, scheduler="asha", verbose=0)
+    trials = report["trials"]
+    assert len(trials) == 4 and {t["seed"] for t in trials} == {0, 1}
+    assert len(report["variants"]) == 2
+    for v in report["variants"]:  # both seeds of a variant ran its one draw
+        assert [t["hyperparams"] for t in trials if t["variant"] == v["variant"]] == [v["hyperparams"]] * 2
+    finished = [t for t in trials if t["finished"]]
+    assert finished, "ASHA stops trailing trials, never all of them"
+    for t in trials:
+        run = Path(t["run"])
+        assert run.parent == tmp_path / "tune" / "trials"
+        if t["finished"]:  # a train.py run folder, read as any
+            assert t["timesteps"] == 192 and np.isfinite(t["eval_mean"])
+            assert json.loads((run / "train.json").read_text())["timesteps"] == 192
+            assert read_episodes(run / "episodes.csv")
+            load_policy(run)
+        else:  # stopped by ASHA at a rung, its last checkpoint kept
+            assert t["timesteps"] < 192 and not (run / "train.json").exists()
+    assert json.loads((tmp_path / "tune" / "tune.json").read_text())["trials"] == trials
+
+
+@pytest.mark.parametrize("space, message", [
+    ("lr: {loguniform: [1.0e-4, 1.0e-3]}", "'lr' is not a PPO hyperparameter"),
+    ("gamma: {normal: [0.9, 0.1]}", "must be one of"),
+    ("gamma: {uniform: [0.9]}", "uniform takes \\[lo, hi\\]"),
+    ("batch_size: {choice: [64, 100000]}", "batch_size = 100000 .* exceeds a rollout"),
+])
+def test_a_bad_search_space_is_a_message_naming_it(tmp_path, capsys, space, message):
+    from agents.tune import main
+
+    path = tmp_path / "space.yml"
+    path.write_text(space)
+    assert main(["--space", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "out").exists()
