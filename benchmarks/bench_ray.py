@@ -8,7 +8,8 @@ points per chunk. Measured, in this order:
 
 1. local: the map on the local executor (this process, numba on every core), after a
    warm-up chunk that loads the compiled kernel from numba's disk cache;
-2. one chunk on one numba thread: the work a 1-CPU task does;
+2. one chunk on one numba thread, alone: the work a 1-CPU task does, and the yardstick of
+   how much parallel work the two runs got out of the machine;
 3. the Ray cluster's start (``ray.init(num_cpus=--cpus)``, as ``executor="ray"`` does);
 4. the map on Ray, one 1-CPU task per chunk, twice: cold (fresh workers load the kernel
    from the disk cache, what a sweep sees first) and warm (the workers are kept);
@@ -108,8 +109,12 @@ def main(argv=None) -> int:
         walls.append(time.perf_counter() - t0)
         print(f"ray executor, {label} workers: {walls[-1]:.2f} s, identical to local: {_same(on_ray, local)}")
     identical = _same(on_ray, local)
-    ideal = math.ceil(len(chunks) / args.cpus) * chunk_1cpu
-    print(f"  (the {len(chunks)} tasks' own work on {args.cpus} CPUs: {ideal:.2f} s)")
+    # how many lone threads' worth of work each run did: the chunks' work on one thread
+    # (measured alone) over the run's wall time
+    work = len(chunks) * chunk_1cpu
+    local_speedup, ray_speedup = work / local_wall, work / walls[1]
+    print(f"  the {len(chunks)} chunks' work on one thread alone: {work:.2f} s, so the local run did "
+          f"{local_speedup:.2f}x and the warm Ray run {ray_speedup:.2f}x the work of one lone thread")
 
     noop = [Chunk(f"noop{i}", _noop, ()) for i in range(args.noop)]
     run_chunks(noop[:args.cpus * 4], executor="ray", progress=False)  # workers of this function up
@@ -151,6 +156,7 @@ def main(argv=None) -> int:
         "local_wall_s": local_wall, "ray_startup_s": startup, "ray_cold_wall_s": walls[0], "ray_warm_wall_s": walls[1],
         "ray_over_local_wall": walls[0] / local_wall, "ray_warm_over_local_wall": walls[1] / local_wall,
         "chunk_1cpu_s": chunk_1cpu, "per_point_1cpu_s": per_point, "per_task_overhead_s": per_task,
+        "local_speedup_over_1_thread": local_speedup, "ray_warm_speedup_over_1_thread": ray_speedup,
         "task_args_bytes": args_bytes, "task_result_bytes": result_bytes, "identical_results": identical,
         "projection_1000x1000": {"chunk": BIG_CHUNK, "tasks": tasks, "work_per_task_s": work,
                                  "cores_per_node": args.cores_per_node, "rows": rows},
