@@ -25,8 +25,9 @@ from drop_env.analysis.chunks import Chunk, load_chunk, run_chunks  # noqa: E402
 from drop_env.analysis.regime_map import FIELDS, Sweep, sweep_regimes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-# 32 points in 8 chunks of 4, three classes and folds: on the cluster (1 CPU per task) a chunk runs
-# its 4 members as one vector on one thread, locally (2 threads) one by one, two at a time.
+# 32 points in 8 chunks of 4, three classes and folds: on the cluster (1 CPU per task) a
+# chunk runs its 4 members as one vector on one thread, locally (2 threads) one by one,
+# two at a time.
 SCENE = Scene(start="relaxed", dt=1e-2)
 SWEEP = Sweep(a=(0.5, 6.0, 8), f=(0.3, 1.6, 4), transient=40.0, window=40.0, ramp=20.0, perturbation=0.0,
               chunk=4, sample_every=0.02)
