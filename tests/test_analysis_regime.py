@@ -64,3 +64,13 @@ def test_paper_cases_are_the_papers():
 def test_bad_sweep_names_the_value(bad):
     with pytest.raises(ValueError, match=list(bad)[0]):
         Sweep(**bad)
+
+
+def test_a_folding_point_is_labelled_folded_not_blow_up():
+    # Slow strong forcing folds the network (a triangle turns over): the map tells that
+    # apart from a blow-up; a gentle point beside it reads as before.
+    sweep = Sweep(a=(8.0, 8.0, 1), f=(0.25, 1.0, 2), transient=20.0, window=5.0, perturbation=0.01,
+                  sample_every=0.04)
+    m = sweep_regimes(Scene(start="relaxed", dt=0.02), sweep, progress=False)
+    assert m.label[0, 0] == -2 and m.kinds[0, 0] == "folded"
+    assert m.label[0, 1] >= 0

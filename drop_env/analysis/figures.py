@@ -35,6 +35,8 @@ def _network(r: CaseResult):
 
 
 def _radii_panel(ax, r: CaseResult, periods: float = 12.0):
+    if _stopped_panel(ax, r, "radii"):
+        return
     net = _network(r)
     t = r.times
     keep = t >= t[-1] - periods / r.f_model
@@ -46,7 +48,20 @@ def _radii_panel(ax, r: CaseResult, periods: float = 12.0):
     ax.legend(fontsize=7, loc="upper right")
 
 
+def _stopped_panel(ax, r: CaseResult, what: str) -> bool:
+    """A run that stopped repeats its last good state, so its window has no motion to
+    show: say so in the panel instead. Returns whether it did."""
+    if r.status == "ok":
+        return False
+    ax.text(0.5, 0.5, f"no {what}: the run stopped\n({r.status})", transform=ax.transAxes,
+            ha="center", va="center", fontsize=8)
+    ax.set_axis_off()
+    return True
+
+
 def _spectrum_panel(ax, r: CaseResult, fmax_factor: float = 2.5):
+    if _stopped_panel(ax, r, "spectrum"):
+        return
     dt = float(r.times[1] - r.times[0])
     x = r.outer_radius
     s = spectrum(x, dt)

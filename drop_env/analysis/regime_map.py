@@ -19,6 +19,7 @@ from ..scene import Scene
 from .chunks import Chunk, run_chunks
 from .locking import KINDS, LABEL_NAMES, LockingParams, classify_locking
 from ..observables import polygon_modes, radii
+from ..physics.stability import FOLDED
 from .shapes import quadrant_imbalance
 from .switch_on import settle
 
@@ -82,6 +83,12 @@ class Sweep:
         return A.ravel(), F.ravel()
 
 
+# Points whose run stopped: a folded network (a failure of the model under slow strong
+# forcing, drop_env.physics.stability) is told apart from every other blow-up.
+BLOW_UP_LABEL, FOLDED_LABEL = -1, -2
+STOPPED_KINDS = ("blow-up", "folded")
+STOPPED_NAMES = {BLOW_UP_LABEL: "blow-up", FOLDED_LABEL: "folded"}
+
 FIELDS = ("label", "kind", "p", "q", "ratio", "confidence", "status", "imbalance", "lobes", "amplitude")
 
 
@@ -89,7 +96,7 @@ FIELDS = ("label", "kind", "p", "q", "ratio", "confidence", "status", "imbalance
 class RegimeMap:
     """Per grid point (shape (n_a, n_f)): the paper's ``label``, the ``kind`` index
     into ``KINDS``, ``p``/``q`` (0 where not locked), ``ratio`` f_n/f_p, ``confidence``,
-    the kernel ``status`` (non-zero: blew up, label −1), the largest quadrant
+    the kernel ``status`` (non-zero: stopped; label −2 folded, −1 any other blow-up), the largest quadrant
     ``imbalance`` over the window, the dominant oscillating ``lobes`` of the outer layer and
     the rms ``amplitude`` of the analysed radius."""
 
@@ -104,11 +111,16 @@ class RegimeMap:
 
     @property
     def kinds(self) -> np.ndarray:
-        return np.asarray(KINDS + ("blow-up",), dtype=object)[self.data["kind"]]
+        return np.asarray(KINDS + STOPPED_KINDS, dtype=object)[self.data["kind"]]
+
+
+# Part of every cache key: raised whenever the reading of a chunk changes, so that a cache
+# written by an older reading is never taken for this one's (2: folded points labelled -2).
+READING_VERSION = 2
 
 
 def _key(scene: Scene, sweep: Sweep, mass: int) -> str:
-    text = json.dumps([repr(scene), asdict(sweep), mass], sort_keys=True, default=str)
+    text = json.dumps([repr(scene), asdict(sweep), mass, READING_VERSION], sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -163,7 +175,10 @@ def _regime_chunk(scene: Scene, sweep: Sweep, backend: str, params: LockingParam
     out["amplitude"] = x.std(axis=1)
     for b in range(B):
         if st.status[b] != 0:
-            out["label"][b], out["kind"][b], out["ratio"][b] = -1, len(KINDS), np.nan
+            folded = st.status[b] == FOLDED
+            out["label"][b] = FOLDED_LABEL if folded else BLOW_UP_LABEL
+            out["kind"][b] = len(KINDS) + folded
+            out["ratio"][b] = np.nan
             continue
         lk = classify_locking(x[b], sample_dt, float(f[b]), params=params)
         out["label"][b] = lk.label
@@ -216,11 +231,11 @@ def sweep_regimes(scene: Scene, sweep: Sweep = Sweep(), *, cache_dir=None, backe
     return assemble(scene, sweep, parts)
 
 
-LABEL_COLOURS = {-1: "#000000", 0: "#bdbdbd", 1: "#4c72b0", 2: "#dd8452", 3: "#55a868", 4: "#c44e52", 5: "#8172b3"}
+LABEL_COLOURS = {-2: "#7f3b08", -1: "#000000", 0: "#bdbdbd", 1: "#4c72b0", 2: "#dd8452", 3: "#55a868", 4: "#c44e52", 5: "#8172b3"}
 
 
 def plot_regime_map(rmap: RegimeMap, path, *, title: str = "", marks=()) -> None:
-    """Draw the map with the paper's labels 0–4 (5: other p/q, −1: blow-up) over a′
+    """Draw the map with the paper's labels 0–4 (5: other p/q, −1: blow-up, −2: folded) over a′
     (x) and f′ (y), with optional ``marks`` [(a′, f′, text)], and save a PNG."""
     import matplotlib
 
@@ -241,7 +256,7 @@ def plot_regime_map(rmap: RegimeMap, path, *, title: str = "", marks=()) -> None
         ax.plot(x, y, "k+", markersize=9, mew=1.5)
         ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
     cb = fig.colorbar(im, ax=ax, ticks=labels)
-    cb.ax.set_yticklabels(["blow-up"] + [LABEL_NAMES[k] for k in labels[1:]], fontsize=8)
+    cb.ax.set_yticklabels([STOPPED_NAMES[k] if k < 0 else LABEL_NAMES[k] for k in labels], fontsize=8)
     ax.set_xlabel("a′ (forcing amplitude)")
     ax.set_ylabel("f′ (forcing frequency, cycles per unit time)")
     ax.set_title(title or f"regime map {a.size}×{f.size}", fontsize=9)

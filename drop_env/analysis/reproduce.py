@@ -20,7 +20,7 @@ from .case_runs import CaseResult, CaseRun, run_case_sets, run_cases
 from .chunks import run_chunks
 from .locking import LABEL_NAMES
 from .paper_cases import PAPER_CASES, case
-from .regime_map import RegimeMap, Sweep, assemble, plot_regime_map, regime_chunks, sweep_regimes
+from .regime_map import STOPPED_NAMES, RegimeMap, Sweep, assemble, plot_regime_map, regime_chunks, sweep_regimes
 
 TWO_PI = 2.0 * np.pi
 PAPER_DT = 1e-3
@@ -85,9 +85,14 @@ def readings(plan: Plan) -> list[Reading]:
     ]
 
 
+def _stopped(r: CaseResult) -> str:
+    """What a case whose run stopped is called: folded, or a blow-up."""
+    return "folded" if r.status.startswith("folded") else "blow-up"
+
+
 def _cell(r: CaseResult) -> str:
     if r.locking is None:
-        return f"blow-up ({r.status.split(' at ')[0][:24]})"
+        return "folded" if _stopped(r) == "folded" else f"blow-up ({r.status.split(' at ')[0][:24]})"
     lk = r.locking
     text = lk.name
     if lk.kind in ("quasi-periodic", "aperiodic"):
@@ -278,7 +283,7 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None, ex
         hyp.append(f"| {c.figure} | {c.ratio} | {_map_lookup(rmap, c.a, c.f)} | "
                    f"{_map_lookup(rmap, c.a, c.f / TWO_PI)} | {_map_lookup(rmap, c.a, c.f / np.pi)} | "
                    f"{_map_lookup(rmap, c.a, c.f / 2)} |")
-    counts = {LABEL_NAMES.get(k, "blow-up"): int((rmap.label == k).sum()) for k in (-1, 0, 1, 2, 3, 4, 5)}
+    counts = {LABEL_NAMES.get(k) or STOPPED_NAMES[k]: int((rmap.label == k).sum()) for k in (-2, -1, 0, 1, 2, 3, 4, 5)}
     kinds_found = sorted({rmap.kinds[i, j] if not rmap.q[i, j] else
                           ("1" if rmap.q[i, j] == 1 else f"{rmap.p[i, j]}/{rmap.q[i, j]}")
                           for i in range(rmap.label.shape[0]) for j in range(rmap.label.shape[1])})
@@ -295,7 +300,7 @@ def _file_count(folder: Path) -> int:
 
 
 def _classes(res: list[CaseResult]) -> str:
-    names = [r.locking.name if r.locking is not None else "blow-up" for r in res]
+    names = [r.locking.name if r.locking is not None else _stopped(r) for r in res]
     return ", ".join(f"{names.count(n)}× {n}" for n in sorted(set(names), key=names.index))
 
 
@@ -320,18 +325,19 @@ def _findings(T, tables, chosen_rd, rmap, ang) -> list[str]:
     eq7 = by["paper-eq7"]
     out.append(T["finding-damping"].format(blown=len(eq7) - _score(eq7)[1], cases=len(eq7),
                                            relative=_classes(by["relative"]), base=_classes(base)))
+    sparse_imbalance = [r.symmetry.max_imbalance for r in by["sparse"] if r.symmetry]
     out.append(T["finding-connectivity"].format(
         sparse=_classes(by["sparse"]), second=_classes(by["second-neighbours"]),
-        imbalance=max((r.symmetry.max_imbalance for r in by["sparse"] if r.symmetry), default=0)))
+        imbalance=f", with large quadrant imbalance (up to {max(sparse_imbalance):g})" if sparse_imbalance else ""))
     out.append(T["finding-start"].format(relaxed=_classes(by["relaxed"]), p1=_classes(by["perturbation 0.1"]),
                                          p001=_classes(by["perturbation 0.001"]), cases=len(base),
                                          symmetric=sum(bool(r.symmetry and r.symmetry.symmetric) for r in base)))
     angr = by["f′ angular"]
+    unfolded = [r for r in angr if not r.status.startswith("folded")]
     out.append(T["finding-angular"].format(
-        amplitude=", ".join(f"{r.amplitude:.2f}" for r in angr),
-        imbalance=", ".join(f"{r.symmetry.max_imbalance:g}" for r in angr if r.symmetry is not None),
-        dominant=", ".join(f"{r.locking.ratio:.2f}" for r in angr if r.locking is not None),
-        classes=_classes(angr), over_pi=_classes(by["f′/π"])))
+        folded=len(angr) - len(unfolded), cases=len(angr),
+        rest=f"; the others read {_classes(unfolded)}" if unfolded else "",
+        over_pi=_classes(by["f′/π"])))
     hr = by["f′/2"]
     out.append(T["finding-half"].format(classes=_classes(hr), agree=_score(hr)[0], cases=len(hr)))
     out.append(T["finding-map"].format(kinds=", ".join(f"`{k}`" for k in sorted(set(rmap.kinds.ravel())))))
