@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["simulate", "reproduce"]
+SUBCOMMANDS = ["simulate", "reproduce", "modes"]
 
 
 def build_parser() -> argparse.ArgumentParser:
