@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ["simulate", "reproduce", "modes"]
+SUBCOMMANDS = ["simulate", "reproduce", "modes", "tongues"]
 
 
 def build_parser() -> argparse.ArgumentParser:
