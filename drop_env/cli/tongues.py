@@ -8,6 +8,11 @@ forcing, twice (the reset state and a neighbouring tongue's state), and writes
 the multistable cells; the fold line) and the figures ``tongues.png`` and
 ``tongues_details.png`` (into ``--figures``, default DIR). Chunks are cached in
 ``DIR/.cache`` (or ``--cache``): an interrupted map resumes where it stopped.
+
+With ``--dt-study 0.02,0.01,...`` it runs the grid at each of these RK4 steps and at
+``--reference-dt`` and writes instead how often each step gives the reference's
+verdicts (``DIR/steps.json``, ``DIR/steps.md``) and each step's map
+(``DIR/tongues_dt<dt>.npz``).
 """
 from __future__ import annotations
 
@@ -28,6 +33,16 @@ def _pair(text: str) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 <= lo <= hi, e.g. 0,8")
     return lo, hi
+
+
+def _steps(text: str) -> tuple[float, ...]:
+    try:
+        steps = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of steps, e.g. 0.02,0.01") from None
+    if not all(math.isfinite(v) and v > 0 for v in steps):
+        raise argparse.ArgumentTypeError(f"{text!r}: every step must be a positive number")
+    return steps
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -58,6 +73,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                      help="where chunks run (default local: one after the other in this process)")
     run.add_argument("--address", default=None, help="cluster address of a distributed executor")
     run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    study = p.add_argument_group("step study")
+    study.add_argument("--dt-study", type=_steps, default=None,
+                       help="comma-separated candidate RK4 steps to compare with --reference-dt on this grid")
+    study.add_argument("--reference-dt", type=_number(0.0, strict=True), default=0.001,
+                       help="the reference step of --dt-study (default 0.001)")
     return p
 
 
@@ -82,15 +102,41 @@ def run(args) -> int:
         raise ValueError(f"--out {args.out} is a file; give a folder")
     av, fv = _grid(*args.a_range, args.a_step), _grid(*args.f_range, args.f_step)
     A, F = np.meshgrid(av, fv, indexing="ij")
-    scene = tongue_scene(args.dt)
     protocol = TongueProtocol(duration=args.duration, window=args.window, chunk=args.chunk)
     cache = args.cache if args.cache is not None else args.out / ".cache"
-    t0 = time.perf_counter()
-    tmap = tongue_map(scene, A.ravel(), F.ravel(), protocol, backend=args.backend, cache_dir=cache,
-                      executor=args.executor, address=args.address, progress=not args.no_progress)
-    elapsed = time.perf_counter() - t0
-    modes = linear_modes(Network.from_spec(scene.network))
+
+    def one_map(dt):
+        t0 = time.perf_counter()
+        m = tongue_map(tongue_scene(dt), A.ravel(), F.ravel(), protocol, backend=args.backend, cache_dir=cache,
+                       executor=args.executor, address=args.address, progress=not args.no_progress)
+        return m, time.perf_counter() - t0
+
+    if args.dt_study is not None:
+        return _step_study(args, one_map)
+    tmap, elapsed = one_map(args.dt)
+    modes = linear_modes(Network.from_spec(tmap.scene.network))
     paths = write_tongue_report(tmap, args.out, figures_dir=args.figures, modes=modes)
     print(f"{A.size} cells ({av.size} a′ × {fv.size} f′) in {elapsed:.0f} s; wrote "
           + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def _step_study(args, one_map) -> int:
+    import json
+
+    from ..analysis.tongue_steps import agreement_markdown, step_agreement
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    reference, t_ref = one_map(args.reference_dt)
+    reference.save(args.out / f"tongues_dt{args.reference_dt:g}.npz")
+    rows = []
+    for dt in args.dt_study:
+        m, elapsed = one_map(dt)
+        m.save(args.out / f"tongues_dt{dt:g}.npz")
+        rows.append({**step_agreement(m, reference), "seconds": round(elapsed, 1)})
+    doc = {"reference_seconds": round(t_ref, 1), "rows": rows}
+    (args.out / "steps.json").write_text(json.dumps(doc, indent=1) + "\n")
+    table = agreement_markdown(rows)
+    (args.out / "steps.md").write_text(table)
+    print(table + f"reference dt = {args.reference_dt:g} ({t_ref:.0f} s); wrote {args.out / 'steps.json'}")
     return 0
