@@ -168,3 +168,18 @@ def test_protocol_rejects_bad_values():
         TongueProtocol(hold=1.5)
     with pytest.raises(ValueError, match="whole number of steps"):
         run_cells(tongue_scene(0.03), SHORT, [1.0], [1.0])
+
+
+def test_a_folding_cell_is_marked_folded_from_the_kernels_stop():
+    # Slow strong forcing turns the network inside out: the kernel stops the member as
+    # FOLDED, and the map marks the cell folded, not as a large polygon.
+    from drop_env.physics.stability import FOLDED
+
+    assert SCENE.stability.detect_folding
+    a, f = np.array([4.0, 4.0]), np.array([0.30, 0.76])
+    m = tongue_map(SCENE, a, f, SHORT, progress=False)
+    assert m.first["status"].tolist() == [FOLDED, 0]
+    assert m.folded[0].tolist() == [True, False] and not m.blown_up.any()
+    assert m.first["dominant"][0] == 0 and np.isnan(m.first["share"][0])
+    assert 0 < m.first["fail_time"][0] < SHORT.duration and np.isnan(m.first["fail_time"][1])
+    assert m.first["dominant"][1] == 8 and m.settled[0].tolist() == [False, True]

@@ -49,21 +49,19 @@ import numpy as np
 
 from ..kernel import build_kernel
 from ..observables import polygon_modes, radii
-from ..physics import stability as _stability
-from ..physics.stability import OK, Stability
+from ..physics.stability import FOLDED, OK, Stability
 from ..scene import Scene
 from .chunks import Chunk, chunk_key, run_chunks
 from .locking import KINDS, LockingParams, classify_locking
 
 RATIOS = ("none", "1", "1/2", "other")
-FOLDED = getattr(_stability, "FOLDED", None)
 
 
 def tongue_scene(dt: float = 0.02) -> Scene:
     """The environments' dynamics (triangulated 1-8-16-24, axial damping b′ = 1, RK4,
     the relaxed start) at step ``dt``, with folding detection on."""
-    stab = Stability(detect_folding=True) if FOLDED is not None else Stability()
-    return Scene(damping="axial", b=1.0, integrator="rk4", dt=dt, start="relaxed", stability=stab)
+    return Scene(damping="axial", b=1.0, integrator="rk4", dt=dt, start="relaxed",
+                 stability=Stability(detect_folding=True))
 
 
 def _positive(name, value):
@@ -302,8 +300,7 @@ class TongueMap:
     @property
     def folded(self) -> np.ndarray:
         """(2, C) bool: the start stopped because the network folded."""
-        st = np.stack([self.first["status"], self.second["status"]])
-        return st == FOLDED if FOLDED is not None else np.zeros(st.shape, bool)
+        return np.stack([self.first["status"], self.second["status"]]) == FOLDED
 
     @property
     def blown_up(self) -> np.ndarray:
