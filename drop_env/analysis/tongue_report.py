@@ -67,8 +67,8 @@ def summarize(tmap: TongueMap) -> dict:
         ratios = {r: int((first["ratio"][idx] == k).sum()) for k, r in enumerate(RATIOS) if (first["ratio"][idx] == k).any()}
         out["lobes"][str(int(n))] = {
             "cells": int(m.sum()),
-            "a_range": [float(tmap.a[idx].min()), float(tmap.a[idx].max())],
-            "f_range": [float(tmap.f[idx].min()), float(tmap.f[idx].max())],
+            "a_range": [round(float(tmap.a[idx].min()), 6), round(float(tmap.a[idx].max()), 6)],
+            "f_range": [round(float(tmap.f[idx].min()), 6), round(float(tmap.f[idx].max()), 6)],
             "best": _cell(tmap, best), "fastest": _cell(tmap, fastest),
             "buildup_median": round(float(np.median(first["buildup"][idx])), 2),
             "buildup_max": round(float(np.max(first["buildup"][idx])), 2),

@@ -339,7 +339,7 @@ class TongueMap:
         ``donor``, ``multistable``, ``folded``, and ``meta`` (JSON: scene, protocol,
         field descriptions)."""
         path = Path(path)
-        data = {"a": self.a.astype(np.float32), "f": self.f.astype(np.float32), "donor": self.donor.astype(np.int32),
+        data = {"a": self.a, "f": self.f, "donor": self.donor.astype(np.int32),
                 "multistable": self.multistable, "folded": self.folded, "blown_up": self.blown_up}
         for tag, d in (("first", self.first), ("second", self.second)):
             for name, v in d.items():

@@ -62,7 +62,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     grid.add_argument("--f-step", type=_number(0.0, strict=True), default=0.01,
                       help="f′ spacing (default 0.01: a tongue 0.02 wide covers two cells)")
     run = p.add_argument_group("protocol")
-    run.add_argument("--dt", type=_number(0.0, strict=True), default=0.02, help="RK4 step (default 0.02; see docs/TONGUES.md)")
+    run.add_argument("--dt", type=_number(0.0, strict=True), default=0.04,
+                     help="RK4 step (default 0.04: it gives the verdicts of dt = 0.001, see docs/TONGUES.md)")
     run.add_argument("--duration", type=_number(0.0, strict=True), default=d.duration,
                      help=f"time each start is forced (default {d.duration:g})")
     run.add_argument("--window", type=_number(0.0, strict=True), default=d.window,
