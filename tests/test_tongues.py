@@ -14,7 +14,7 @@ from drop_env.analysis.tongues import (RATIOS, TongueProtocol, choose_donors, gr
                                        run_cells, tongue_map, tongue_scene)
 from drop_env.envs.polygon_task import PolygonTask
 
-SCENE = tongue_scene(0.02)
+SCENE = tongue_scene(0.04)  # the maps' step
 SHORT = TongueProtocol(duration=40.0, window=20.0, chunk=3)
 
 

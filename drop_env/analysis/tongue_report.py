@@ -117,7 +117,7 @@ def _extent(av, fv):
 def _lobe_legend(ax, lobes, extra=True):
     from matplotlib.patches import Patch
 
-    handles = [Patch(color=LOBE_COLOURS[n - 1], label=f"{n} lobes") for n in lobes]
+    handles = [Patch(color=LOBE_COLOURS[n - 1], label=f"{n} lobe{'s' if n > 1 else ''}") for n in lobes]
     if extra:
         handles += [Patch(facecolor="0.8", edgecolor="0.6", label="faded: not settled"),
                     Patch(facecolor=NONE_COLOUR, edgecolor="0.6", label="no polygon (below floor)"),
