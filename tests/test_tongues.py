@@ -42,6 +42,7 @@ def test_window_share_is_the_polygon_reward_over_the_window():
     # samples (the reward with the window as one control interval).
     a, f = np.array([4.0, 8.0]), np.array([0.76, 1.2])
     out = run_cells(SCENE, SHORT, a, f)
+    assert set(out) == {*tongues.FIELDS, "lobe_shares", "positions", "velocities", "phase"}
     every = round(SHORT.window_sample / SCENE.dt)
     k = build_kernel(replace(SCENE, record=("positions",), record_every=every))
     st = k.initial_state(1, perturbation=SHORT.perturbation, rng=SHORT.seed)

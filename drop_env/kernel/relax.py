@@ -12,7 +12,9 @@ counts (e.g. (1, 8, 8, 8) or (1, 12, 8), whose rings are crowded) reach a symmet
 saddle, from which a real network would buckle away. So the Hessian is checked at the
 point found; while it has a negative eigenvalue, the network is displaced along that
 mode (in the direction that lowers the energy more) and relaxed again,
-until only non-negative eigenvalues (the rotation's zero mode) are left.
+until only non-negative eigenvalues (the rotation's zero mode) are left. For those two
+networks the minimum is buckled (rings cross), so a run started there stops at once as
+folded: they have no unfolded stable equilibrium to start from.
 """
 from __future__ import annotations
 
