@@ -57,9 +57,10 @@ from .locking import KINDS, LockingParams, classify_locking
 RATIOS = ("none", "1", "1/2", "other")
 
 
-def tongue_scene(dt: float = 0.02) -> Scene:
+def tongue_scene(dt: float = 0.04) -> Scene:
     """The environments' dynamics (triangulated 1-8-16-24, axial damping b′ = 1, RK4,
-    the relaxed start) at step ``dt``, with folding detection on."""
+    the relaxed start) at step ``dt`` (default: the step the maps run at, chosen by
+    comparison with dt = 0.001, docs/TONGUES.md), with folding detection on."""
     return Scene(damping="axial", b=1.0, integrator="rk4", dt=dt, start="relaxed",
                  stability=Stability(detect_folding=True))
 
@@ -379,7 +380,7 @@ def _scene_json(scene: Scene) -> dict:
     return json.loads(json.dumps(asdict(scene), default=str))
 
 
-def _chunks(tag, fn, scene, protocol, backend, a, f, extra=(), starts=None, key_extra=()):
+def _chunks(tag, fn, scene, protocol, backend, a, f, starts=None, key_extra=()):
     chunks = []
     for lo in range(0, a.size, protocol.chunk):
         sl = slice(lo, lo + protocol.chunk)
@@ -463,7 +464,7 @@ def _second_starts(scene, protocol, backend, first, donor, has):
     return pos.reshape(C, -1, 2), vel.reshape(C, -1, 2), ph
 
 
-def grid_cells(a_range=(0.0, 8.0), n_a: int = 41, f_range=(0.2, 2.0), n_f: int = 181):
+def grid_cells(a_range=(0.0, 8.0), n_a: int = 33, f_range=(0.2, 2.0), n_f: int = 181):
     """The cells of an evenly spaced (a′, f′) grid, f′ varying fastest: (a, f), each (n_a·n_f,)."""
     A, F = np.meshgrid(np.linspace(*a_range, n_a), np.linspace(*f_range, n_f), indexing="ij")
     return A.ravel(), F.ravel()
