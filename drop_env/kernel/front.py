@@ -14,6 +14,7 @@ import numpy as np
 from ..network.network import Network
 from ..scene import Scene
 from ..physics.energy import total_energy
+from ..physics.phase import wrap_phase
 from ..physics.state import Rollout, State
 from ..physics.tableaus import get_tableau
 from .relax import relaxed_positions
@@ -86,7 +87,7 @@ class Kernel:
         fixed = self.network.fixed
         pos[:, fixed] = self.network.positions[fixed]
         vel[:, fixed] = 0.0
-        ph = np.mod(_as_batch("phase", phase, batch, "give the forcing phase in radians", low=None), 2 * np.pi)
+        ph = wrap_phase(_as_batch("phase", phase, batch, "give the forcing phase in radians", low=None), np.floor)
         return State(
             positions=pos, velocities=vel, phase=ph,
             step=np.zeros(batch, np.int64), status=np.zeros(batch, np.int8),

@@ -1,4 +1,7 @@
-"""Energy and angular momentum of a batch of network states (numpy, (B, N, 2) arrays)."""
+"""Energy and angular momentum of a batch of network states (numpy, (B, N, 2) arrays).
+
+:func:`spring_energy` is the one definition of a spring's stretch and energy: numpy runs
+it on arrays here, torch on tensors and numba, compiled, on the numbers of one spring."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,15 +9,35 @@ import numpy as np
 from .forces import spring_vectors
 
 
+def neo_hookean_energy(lam, inv_lam):
+    """Energy of a unit spring at stretch λ, given λ and 1/λ: λ²/2 + 1/λ − 3/2 (zero at
+    rest, dU/dλ = λ − 1/λ²)."""
+    return 0.5 * lam * lam + inv_lam - 1.5
+
+
 def neo_hookean_potential(lam):
-    """Energy of a unit spring at stretch λ: λ²/2 + 1/λ − 3/2 (zero at rest, dU/dλ = λ − 1/λ²)."""
-    return 0.5 * lam * lam + 1.0 / lam - 1.5
+    """Energy of a unit spring at stretch λ: λ²/2 + 1/λ − 3/2."""
+    return neo_hookean_energy(lam, 1.0 / lam)
+
+
+def spring_energy(d2, inv_d, rest, inv_rest):
+    """Stretch λ = Δ/δ of a spring and its energy δ·U(λ), from d·d, 1/Δ (Δ = |d|), the
+    rest length δ and 1/δ: no square root or division beyond the 1/Δ a force needs."""
+    lam = d2 * inv_d * inv_rest
+    return lam, rest * neo_hookean_energy(lam, rest * inv_d)
+
+
+def stretches_and_potential(x, edges, rest):
+    """Every spring's stretch (B, E) and the potential energy Σ δ·U(Δ/δ) (B,)."""
+    d, _ = spring_vectors(x, edges)
+    d2 = np.einsum("bek,bek->be", d, d)
+    lam, u = spring_energy(d2, 1.0 / np.sqrt(d2), rest, 1.0 / rest)
+    return lam, u.sum(axis=-1)
 
 
 def potential_energy(x, edges, rest) -> np.ndarray:
-    """Σ over springs of δ·U(Δ/δ) (δ = 1 throughout): (B,)."""
-    _, dist = spring_vectors(x, edges)
-    return (rest * neo_hookean_potential(dist / rest)).sum(axis=-1)
+    """Σ over springs of δ·U(Δ/δ): (B,)."""
+    return stretches_and_potential(x, edges, rest)[1]
 
 
 def kinetic_energy(v) -> np.ndarray:

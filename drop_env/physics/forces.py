@@ -1,11 +1,12 @@
-"""The forces of eq. 7, written once in numpy, batched over a leading axis B.
+"""The forces of eq. 7: each spring's force written once as plain arithmetic, and the
+numpy reference that applies it to a batch (B, N, 2).
 
-This is the reference every backend is checked against. Masses have unit mass, so a
-force is an acceleration. For a spring from mass i to mass j, with d = x_j - x_i,
-length Δ = |d|, unit vector u = d/Δ, stretch λ = Δ/δ and dv = v_j - v_i, the force
-on i is (the force on j is its negative):
+Masses have unit mass, so a force is an acceleration. For a spring from mass i to mass
+j, with d = x_j − x_i, length Δ = |d|, unit vector u = d/Δ, rest length δ, stretch
+λ = Δ/δ and dv = v_j − v_i, the force on i is (the force on j is its negative):
 
-* neo-Hookean spring: (λ - 1/λ²) u  (pulls when stretched, pushes hard when compressed);
+* neo-Hookean spring: (λ − 1/λ²) u = (1/δ − δ²/Δ³) d (pulls when stretched, pushes hard
+  when compressed);
 * damping, one of the readings of the paper (DESIGN.md):
 
   - ``axial``:     b (dΔ/dt)³ u with dΔ/dt = u·dv: resists the change of length only;
@@ -18,12 +19,36 @@ on i is (the force on j is its negative):
 
 The radial forcing on every free mass is a′ sin φ ĉ_i, ĉ_i the unit vector from the
 origin to the mass. The centre mass is held fixed.
+
+:func:`spring_force` is the one definition of a spring's force: numpy runs it on arrays
+(:func:`spring_forces`), torch on tensors and numba, compiled, on the numbers of one
+spring. Written on d and 1/Δ, one 1/√(d·d) per spring is all it needs.
 """
 from __future__ import annotations
 
 import numpy as np
 
 DAMPING_LAWS = ("none", "axial", "relative", "paper-eq7")
+# The law as a number: compiled kernels take it as a constant and build only its branch.
+NONE, AXIAL, RELATIVE, PAPER_EQ7 = range(4)
+LAW_CODES = dict(zip(DAMPING_LAWS, range(4)))
+
+
+def spring_force(law, dx, dy, dvx, dvy, inv_d, inv_rest, rest2, b):
+    """Force (fx, fy) of a spring on its first mass i, from d = (dx, dy), dv = (dvx, dvy)
+    (not read without damping), 1/Δ, 1/δ, δ² and b′, for a damping law code of
+    :data:`LAW_CODES`. Numbers, arrays or tensors alike."""
+    c = inv_rest - rest2 * inv_d * inv_d * inv_d
+    if law == AXIAL:
+        rate = (dvx * dx + dvy * dy) * inv_d  # dΔ/dt
+        c = c + b * rate * rate * rate * inv_d
+    elif law == RELATIVE:
+        w = b * (dvx * dvx + dvy * dvy)
+        return c * dx + w * dvx, c * dy + w * dvy
+    elif law == PAPER_EQ7:
+        s2 = dvx * dvx + dvy * dvy
+        c = c + b * s2 * s2 ** 0.5 * inv_d
+    return c * dx, c * dy
 
 
 def spring_vectors(x: np.ndarray, edges: np.ndarray):
@@ -34,23 +59,12 @@ def spring_vectors(x: np.ndarray, edges: np.ndarray):
 
 def spring_forces(x, v, edges, rest, damping: str, b: float) -> np.ndarray:
     """Force of each spring on its first mass i: (B, E, 2)."""
+    if damping not in LAW_CODES:
+        raise ValueError(f"unknown damping law {damping!r}; use one of {DAMPING_LAWS}")
     d, dist = spring_vectors(x, edges)
-    u = d / dist[..., None]
-    lam = dist / rest
-    mag = lam - 1.0 / lam**2
-    f = mag[..., None] * u
-    if damping == "none":
-        return f
-    dv = v[:, edges[:, 1]] - v[:, edges[:, 0]]
-    if damping == "axial":
-        rate = np.einsum("bek,bek->be", u, dv)
-        return f + (b * rate**3)[..., None] * u
-    speed2 = np.einsum("bek,bek->be", dv, dv)
-    if damping == "relative":
-        return f + (b * speed2)[..., None] * dv
-    if damping == "paper-eq7":
-        return f + (b * speed2**1.5)[..., None] * u
-    raise ValueError(f"unknown damping law {damping!r}; use one of {DAMPING_LAWS}")
+    dv = (None, None) if damping == "none" else (v[:, edges[:, 1]] - v[:, edges[:, 0]]).transpose(2, 0, 1)
+    fx, fy = spring_force(LAW_CODES[damping], d[..., 0], d[..., 1], *dv, 1.0 / dist, 1.0 / rest, rest * rest, b)
+    return np.stack([fx, fy], axis=-1)
 
 
 def forcing_directions(x: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TWO_PI = 2.0 * np.pi
+from .phase import advanced_phase
 
 @dataclass(frozen=True, eq=False)
 class ButcherTableau:
@@ -201,11 +201,6 @@ def _weighted(base, h, weights, terms):
     return out
 
 
-def wrap_phase(phase):
-    """φ in [0, 2π) after a step from [0, 2π) (one subtraction: a step is shorter than a period)."""
-    return np.where(phase >= TWO_PI, phase - TWO_PI, phase)
-
-
 def rk_step(accel, x, v, phase, omega, h, tab: ButcherTableau, acc0=None):
     """One step of a (partitioned) explicit RK method for x' = v, v' = accel(x, v, φ),
     φ' = ω. ``h`` is a number or one step per member (B,); ``acc0`` the accelerations at
@@ -225,10 +220,10 @@ def rk_step(accel, x, v, phase, omega, h, tab: ButcherTableau, acc0=None):
         if s == 0 and acc0 is not None:
             A.append(acc0)
         else:
-            A.append(accel(Xs, Vs, wrap_phase(phase + tab.c[s] * hb * omega)))
+            A.append(accel(Xs, Vs, advanced_phase(phase, tab.c[s] * hb, omega, np.floor)))
     x_new = _weighted(x, hx, tab.b_pos, V)
     v_new = _weighted(v, hx, tab.b, A)
     err = None
     if tab.adaptive:
         err = (_weighted(0.0, hx, tab.b_err, V), _weighted(0.0, hx, tab.b_err, A))
-    return x_new, v_new, wrap_phase(phase + hb * omega), err, A
+    return x_new, v_new, advanced_phase(phase, hb, omega, np.floor), err, A

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...physics.energy import total_energy
-from ...physics.forces import accelerations, spring_vectors
+from ...physics.energy import kinetic_energy, stretches_and_potential, total_energy
+from ...physics.forces import accelerations
 from ..front import Kernel
 from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
 from ...physics.step_control import error_norm, step_factor
@@ -17,9 +17,9 @@ class NumpyKernel(Kernel):
     def _check(self, x, v, energy_ref):
         """Status code of each member's state (B,) and its energy."""
         net, stab = self.network, self.scene.stability
-        _, dist = spring_vectors(x, net.edges)
-        min_lam = (dist / net.rest_lengths).min(axis=1)
-        energy = total_energy(x, v, net.edges, net.rest_lengths)
+        lam, pot = stretches_and_potential(x, net.edges, net.rest_lengths)
+        energy = kinetic_energy(v) + pot  # = total_energy, bit for bit
+        min_lam = lam.min(axis=1)
         min_area = np.full(len(x), np.inf)
         if stab.detect_folding:
             corners = [x[:, net.triangles[:, k]] for k in range(3)]

@@ -33,8 +33,10 @@ import torch
 
 from ..front import Kernel
 from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
+from ...physics.energy import spring_energy
+from ...physics.forces import LAW_CODES, NONE, spring_force
+from ...physics.phase import advanced_phase
 from ...physics.step_control import FAC_MAX, FAC_MIN, SAFETY
-from ...physics.tableaus import TWO_PI
 
 DTYPES = {"float64": torch.float64, "float32": torch.float32}
 COMPILE_MODES = ("auto", "eager", "graph", "compile", "compile+graph")
@@ -148,6 +150,7 @@ class TorchKernel(Kernel):
 
     def _constants(self):
         net, dev, dt = self.network, self.device, self.dtype
+        self._law = LAW_CODES[self.scene.damping]
         self._ei = torch.as_tensor(np.array(net.edges[:, 0]), device=dev)
         self._ej = torch.as_tensor(np.array(net.edges[:, 1]), device=dev)
         self._ends = torch.cat([self._ej, self._ei])
@@ -216,29 +219,16 @@ class TorchKernel(Kernel):
         return (g * self._seg_sign).sum(1)
 
     def _accel(self, x, v, ph, a):
-        """Accelerations (N, 2, B): forces.accelerations, batch last. Every force along a
-        spring is written as a coefficient times d, as the numba kernel does: the
-        neo-Hookean (λ − 1/λ²) u is (1/δ − δ²/Δ³) d, and d/Δ = u. One 1/√(d·d) per
-        spring, and a handful of full-size temporaries instead of a dozen."""
+        """Accelerations (N, 2, B): forces.accelerations, batch last, with the spring force
+        of :func:`drop_env.physics.forces.spring_force` on (E, B) tensors."""
         sc = self.scene
         d, dd = self._springs(x)
-        inv = torch.rsqrt(dd)
-        coef = self._inv_rest - self._rest2 * (inv * inv * inv)
-        dv = None
-        if sc.damping != "none":
+        dv = (None, None)
+        if self._law != NONE:
             ends = v.index_select(0, self._ends)
-            dv = ends[:self.network.n_springs] - ends[self.network.n_springs:]
-        if sc.damping == "axial":
-            rate = (d[:, 0] * dv[:, 0] + d[:, 1] * dv[:, 1]) * inv  # dΔ/dt = u·dv
-            coef = coef + sc.b * rate**3 * inv
-        elif sc.damping == "paper-eq7":
-            speed2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
-            coef = coef + sc.b * speed2**1.5 * inv
-        f = coef[:, None] * d
-        if sc.damping == "relative":
-            speed2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
-            f = torch.addcmul(f, (sc.b * speed2)[:, None], dv)
-        acc = self._scatter(f)
+            dv = (ends[:self.network.n_springs] - ends[self.network.n_springs:]).unbind(1)
+        fx, fy = spring_force(self._law, d[:, 0], d[:, 1], *dv, torch.rsqrt(dd), self._inv_rest, self._rest2, sc.b)
+        acc = self._scatter(torch.stack((fx, fy), 1))
         if sc.forcing:
             # a′ sin φ x/|x|, the radius floored as in forces.forcing_directions.
             rinv = torch.rsqrt(torch.clamp(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1], min=self._tiny))
@@ -247,10 +237,10 @@ class TorchKernel(Kernel):
 
     def _energy(self, x, v):
         """Total energy (B,) in float64, and the springs' stretches (E, B)."""
-        lam = torch.sqrt(self._springs(x)[1]) / self._rest
-        pot = (self._rest * (0.5 * lam * lam + 1.0 / lam - 1.5)).sum(0)
+        dd = self._springs(x)[1]
+        lam, u = spring_energy(dd, torch.rsqrt(dd), self._rest, self._inv_rest)
         kin = 0.5 * (v * v).sum((0, 1))
-        return (kin + pot).double(), lam
+        return (kin + u.sum(0)).double(), lam
 
     def _min_area(self, x):
         """Smallest twice-signed area of the network's elements (B,), +inf without the
@@ -297,13 +287,13 @@ class TorchKernel(Kernel):
             if s == 0 and acc0 is not None:
                 A.append(acc0)
             else:
-                A.append(self._accel(Xs, Vs, _wrap(ph + (self._c[s] * h) * omega), a))
+                A.append(self._accel(Xs, Vs, advanced_phase(ph, self._c[s] * h, omega, torch.floor), a))
         xn = self._weighted(x, hx, self._b_pos, V)
         vn = self._weighted(v, hx, self._b, A)
         err = None
         if self._b_err is not None:
             err = (self._weighted(None, hx, self._b_err, V), self._weighted(None, hx, self._b_err, A))
-        return xn, vn, _wrap(ph + h * omega), err, A[-1]
+        return xn, vn, advanced_phase(ph, h, omega, torch.floor), err, A[-1]
 
     # ---------------------------------------------------------------- substeps
 
@@ -570,11 +560,6 @@ class TorchKernel(Kernel):
                 cond = after[:, None, None, :] if value.dim() == 3 else after
                 buf.copy_(torch.where(cond, value, buf))
         return R.record
-
-
-def _wrap(phase):
-    """φ in [0, 2π) after a step from [0, 2π) (tableaus.wrap_phase)."""
-    return torch.where(phase >= TWO_PI, phase - TWO_PI, phase)
 
 
 def _host_record(buf):

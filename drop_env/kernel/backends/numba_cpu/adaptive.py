@@ -1,0 +1,251 @@
+"""n intervals dt for a chunk of members, each member with steps of its own: the numpy
+reference's algorithm (``NumpyKernel._run_adaptive``), with an embedded pair's error
+estimate controlling the step."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ....physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE
+from .combinations import combine, combine_lanes, combine_partitioned
+from .forces import derivative_lanes, derivative_single, kinetic
+from .jit import ENTRY, INNER_NOALIAS, advanced_phase, failure_code, step_factor
+from .records import get_chunk, put_chunk, store
+from .workspace import carve
+
+
+@njit(**INNER_NOALIAS)
+def error_norms(errsum, err, cur, trial, stages, acc, te, h, rtol, atol):
+    """Sum over coordinates of (e / (atol + rtol·max(|y|, |y_new|)))² of every member into
+    errsum (L,), e = h Σ b_err k the error estimate, built in err (4, N, L) term by term
+    in the reference's order. One member runs flat loops over its coordinates."""
+    _, N, L = cur.shape
+    half = 2 * N * L
+    e = err.reshape(2 * half)
+    y0 = cur.reshape(2 * half)
+    y1 = trial.reshape(2 * half)
+    for z in range(2 * half):
+        e[z] = 0.0
+    for r in range(te.shape[0]):
+        w = te[r]
+        if w == 0.0:
+            continue
+        v = (cur if r == 0 else stages[r]).reshape(2 * half)
+        a = acc[r].reshape(half)
+        if L == 1:
+            c = h[0] * w
+            for z in range(half):
+                e[z] += c * v[half + z]
+                e[half + z] += c * a[z]
+        else:
+            for q in range(2 * N):
+                for l in range(L):
+                    e[q * L + l] += (h[l] * w) * v[half + q * L + l]
+                    e[half + q * L + l] += (h[l] * w) * a[q * L + l]
+    for l in range(L):
+        errsum[l] = 0.0
+    if L == 1:
+        total = 0.0
+        for z in range(2 * half):
+            q = e[z] / (atol + rtol * max(abs(y0[z]), abs(y1[z])))
+            total += q * q
+        errsum[0] = total
+    else:
+        for q in range(4 * N):
+            for l in range(L):
+                z = q * L + l
+                u = e[z] / (atol + rtol * max(abs(y0[z]), abs(y1[z])))
+                errsum[l] += u * u
+
+
+@njit(**INNER_NOALIAS)
+def move_lanes(cur, trial, kept, acc0, acc_last, take, back, landed):
+    """The state moves of one adaptive pass, for the whole chunk: an accepted member takes
+    its trial state and its last stage's accelerations (FSAL), a stopped one returns to
+    its kept state, and one that completed an interval keeps its new state."""
+    _, N, L = cur.shape
+    for c in range(4):
+        for n in range(N):
+            for l in range(L):
+                y = cur[c, n, l]
+                if take[l]:
+                    y = trial[c, n, l]
+                elif back[l]:
+                    y = kept[c, n, l]
+                cur[c, n, l] = y
+                if landed[l]:
+                    kept[c, n, l] = y
+    for c in range(2):
+        for n in range(N):
+            for l in range(L):
+                if take[l]:
+                    acc0[c, n, l] = acc_last[c, n, l]
+
+
+def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
+    """The compiled adaptive runner for one damping law, kind of tableau and chunk kind
+    (see :mod:`.entries`); ``source`` is the digest that keys its cache."""
+
+    @njit(**ENTRY)
+    def run(batch, drive, net, tab, call, records, floats, counts, flags, first, last):
+        """n intervals dt for chunks first..last-1 (one thread's share), each in the
+        buffers ``work`` (``last_work`` for a shorter last chunk), every member with
+        steps of its own.
+
+        Every pass is one trial step of every member still inside its n intervals (a
+        finished or stopped member rides along with h = 0). The tableau is FSAL, so the
+        last stage's force pass also checks the trial state. The decisions are taken
+        member by member; the state moves they imply are then made for the whole chunk
+        in loops over members, and a single member combines its stages with the flat
+        loops of the fixed-step kernel. A member that stops returns to the state at the
+        end of its last whole interval.
+        """
+        assert source >= 0  # keeps the digest among the captured values
+        # Constants of this entry point: numba builds only the branch taken.
+        if single:
+            forces = derivative_single
+        else:
+            forces = derivative_lanes
+        if partitioned:
+            combination = combine_partitioned
+        else:
+            combination = combine
+        Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size = batch
+        n_steps, dt, b, forcing, every, rtol, atol = (call.n_steps, call.dt, call.b, call.forcing, call.every,
+                                                      call.rtol, call.atol)
+        wv, wx, tc, te, exponent = tab.wv, tab.wx, tab.c, tab.err, tab.exponent
+        S = tc.shape[0]
+        _, N, B = Q.shape
+        E = net.ei.shape[0]
+        for chunk in range(first, last):
+            b0 = chunk * call.chunk
+            w = carve(floats, counts, flags, S, N, min(call.chunk, B - b0), E)
+            cur, kept, stages, acc, trial, err = w.cur, w.prev, w.stages, w.acc, w.trial, w.err
+            lane, ph, kept_ph, amp, omega, sph, kin, last_e, alive = (w.lane, w.ph, w.prev_ph, w.amp, w.omega,
+                                                                      w.sph, w.kin, w.last_e, w.alive)
+            h, hi, tau, errsum, kept_e, done = w.h, w.hi, w.tau, w.errsum, w.kept_e, w.done
+            lands, take, back, landed = w.lands, w.take, w.back, w.landed  # this pass's decisions
+            pot, min_lam, min_area = lane.pot, lane.min_lam, lane.min_area
+            _, N, L = cur.shape
+            size = 4 * N * L
+            flat_cur = cur.reshape(size)
+            flat_trial = trial.reshape(size)
+            flat_stages = stages.reshape((S, size))
+            flat_acc = acc.reshape((S, size // 2))
+            get_chunk(cur, Q, b0)
+            get_chunk(kept, Q, b0)
+            for l in range(L):
+                ph[l] = kept_ph[l] = phase[b0 + l]
+                amp[l] = drive.amp[b0 + l]
+                omega[l] = drive.omega[b0 + l]
+                alive[l] = status[b0 + l] == OK
+                h[l] = step_size[b0 + l]
+                hi[l] = tau[l] = 0.0
+                done[l] = 0
+            h_min = MIN_STEP_FRACTION * dt
+
+            # The start is checked. (S > 0 is true, but not a constant: a flag a compiled
+            # force pass takes as data, so one pass serves checked and unchecked stages.)
+            forces(law, S > 0, cur, acc[0], ph, amp, net, b, forcing, lane)
+            kinetic(cur, flat_cur, kin)
+            for l in range(L):
+                e0 = kin[l] + pot[l]
+                last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
+                if alive[l]:
+                    code = failure_code(e0 - energy_ref[b0 + l], min_lam[l], min_area[l], call.min_stretch,
+                                        call.max_growth)
+                    if code != OK:
+                        alive[l] = False
+                        status[b0 + l] = code
+                        fail_step[b0 + l] = step[b0 + l]
+                    else:
+                        rhs_evals[b0 + l] += 1
+            for l in range(L):
+                kept_e[l] = last_e[l]
+
+            while True:
+                n_active = 0
+                for l in range(L):
+                    hi[l] = 0.0
+                    if alive[l] and done[l] < n_steps:
+                        rem = dt - tau[l]
+                        # A remainder within rounding of the step is taken whole: no sliver step.
+                        lands[l] = h[l] >= rem * (1.0 - 1e-12)
+                        hi[l] = rem if lands[l] else h[l]
+                        n_active += 1
+                if n_active == 0:
+                    break
+                for st in range(1, S):
+                    if single:
+                        combination(flat_stages[st], flat_cur, flat_stages, flat_acc, wv, wx, st, hi[0])
+                    else:
+                        combine_lanes(stages[st], cur, stages, acc, wv, wx, st, hi)
+                    for l in range(L):
+                        sph[l] = advanced_phase(ph[l], tc[st] * hi[l], omega[l], np.floor)
+                    # The last stage sits at the trial state (FSAL): it checks it.
+                    forces(law, st == S - 1, stages[st], acc[st], sph, amp, net, b, forcing, lane)
+                if single:
+                    combination(flat_trial, flat_cur, flat_stages, flat_acc, wv, wx, S, hi[0])
+                else:
+                    combine_lanes(trial, cur, stages, acc, wv, wx, S, hi)
+                error_norms(errsum, err, cur, trial, stages, acc, te, hi, rtol, atol)
+                kinetic(trial, flat_trial, kin)
+                for l in range(L):
+                    take[l] = False
+                    back[l] = False
+                    landed[l] = False
+                    if hi[l] == 0.0:
+                        continue
+                    rhs_evals[b0 + l] += S - 1
+                    e = math.sqrt(errsum[l] / (4 * N))
+                    if not math.isfinite(e):
+                        e = np.inf
+                    ok = e <= 1.0
+                    factor = step_factor(e, exponent)
+                    h_new = hi[l] * (factor if ok else min(factor, 1.0))
+                    # After a comfortable landing keep the step the interval's end clipped.
+                    h[l] = max(h[l], h_new) if (ok and lands[l] and factor >= 1.0) else h_new
+                    if not ok:
+                        if h[l] >= h_min:
+                            continue
+                        code = STEP_SIZE
+                    else:
+                        energy = kin[l] + pot[l]
+                        code = failure_code(energy - energy_ref[b0 + l], min_lam[l], min_area[l],
+                                            call.min_stretch, call.max_growth)
+                    if code != OK:
+                        # Stop at the end of the last whole interval.
+                        alive[l] = False
+                        back[l] = True
+                        status[b0 + l] = code
+                        fail_step[b0 + l] = step[b0 + l] + 1
+                        ph[l] = kept_ph[l]
+                        last_e[l] = kept_e[l]
+                        continue
+                    take[l] = True
+                    ph[l] = advanced_phase(ph[l], hi[l], omega[l], np.floor)
+                    last_e[l] = kin[l] + pot[l]
+                    tau[l] += hi[l]
+                    if lands[l]:
+                        landed[l] = True
+                        tau[l] = 0.0
+                        done[l] += 1
+                        step[b0 + l] += 1
+                        kept_ph[l] = ph[l]
+                        kept_e[l] = last_e[l]
+                move_lanes(cur, trial, kept, acc[0], acc[S - 1], take, back, landed)
+                for l in range(L):
+                    if landed[l] and done[l] % every == 0:
+                        store(records, done[l] // every - 1, b0 + l, cur, l, last_e[l], ph[l])
+            # A stopped member repeats its frozen state (and its energy) from then on.
+            for l in range(L):
+                for m in range(done[l] // every, n_steps // every):
+                    store(records, m, b0 + l, cur, l, last_e[l], ph[l])
+            put_chunk(Q, cur, b0)
+            for l in range(L):
+                phase[b0 + l] = ph[l]
+                step_size[b0 + l] = h[l]
+
+    return run

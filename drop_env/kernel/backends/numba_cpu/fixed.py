@@ -1,0 +1,140 @@
+"""n substeps of a fixed step h for a batch of members: the numpy reference's algorithm
+(``NumpyKernel._run``) with each chunk's state kept in cache for all n substeps."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ....physics.stability import OK
+from .combinations import combine, combine_partitioned
+from .forces import derivative_lanes, derivative_single, kinetic
+from .jit import ENTRY, advanced_phase, failure_code
+from .records import copy_flat, copy_lane, get_chunk, put_chunk, store
+from .workspace import carve
+
+
+def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
+    """The compiled fixed-step runner for one damping law, kind of tableau and chunk
+    kind (see :mod:`.entries`); ``source`` is the digest that keys its cache."""
+
+    @njit(**ENTRY)
+    def run(batch, drive, net, tab, call, records, floats, counts, flags, first, last):
+        """n substeps of the fixed step h for chunks first..last-1 (one thread's share),
+        each in views of the buffers (floats, counts, flags) of :func:`.workspace.work_buffers`.
+
+        Stage 1 of every explicit method sits at the current state: its force pass also
+        checks that state (energy, stretches, element areas), so the check costs almost
+        nothing. An FSAL method makes both in the last stage of its previous step. A
+        member that fails a check returns to the state before the substep that broke it.
+        """
+        assert source >= 0  # keeps the digest among the captured values
+        # Constants of this entry point: numba builds only the branch taken.
+        if single:
+            forces = derivative_single
+        else:
+            forces = derivative_lanes
+        if partitioned:
+            combination = combine_partitioned
+        else:
+            combination = combine
+        Q, phase, step, status, fail_step, energy_ref, rhs_evals, _ = batch
+        n_steps, h, b, forcing, every = call.n_steps, call.dt, call.b, call.forcing, call.every
+        wv, wx, tc, fsal = tab.wv, tab.wx, tab.c, tab.fsal
+        S = tc.shape[0]
+        _, N, B = Q.shape
+        E = net.ei.shape[0]
+        for chunk in range(first, last):
+            b0 = chunk * call.chunk
+            w = carve(floats, counts, flags, S, N, min(call.chunk, B - b0), E)
+            cur, prev, stages, acc = w.cur, w.prev, w.stages, w.acc
+            lane, ph, prev_ph, amp, omega, sph, kin, last_e, alive = (w.lane, w.ph, w.prev_ph, w.amp, w.omega,
+                                                                      w.sph, w.kin, w.last_e, w.alive)
+            pot, min_lam, min_area = lane.pot, lane.min_lam, lane.min_area
+            _, N, L = cur.shape
+            size = 4 * N * L
+            # Flat views made once: a reshape per use cost more than the loop it served
+            # for one member.
+            flat_cur = cur.reshape(size)
+            flat_prev = prev.reshape(size)
+            flat_stages = stages.reshape((S, size))
+            flat_acc = acc.reshape((S, size // 2))
+            get_chunk(cur, Q, b0)
+            get_chunk(prev, Q, b0)
+            n_alive = 0
+            for l in range(L):
+                ph[l] = prev_ph[l] = phase[b0 + l]
+                amp[l] = drive.amp[b0 + l]
+                omega[l] = drive.omega[b0 + l]
+                alive[l] = status[b0 + l] == OK
+                n_alive += alive[l]
+
+            for s in range(n_steps + 1):
+                reuse = fsal and s > 0
+                if reuse:
+                    copy_flat(flat_acc[0], flat_acc[S - 1])
+                else:
+                    # Checked, unless the last stage of the step before checked it. (The
+                    # flag is data, not a constant: one compiled force pass serves
+                    # checked and unchecked stages.)
+                    forces(law, not reuse, cur, acc[0], ph, amp, net, b, forcing, lane)
+                kinetic(cur, flat_cur, kin)
+                for l in range(L):
+                    if s == 0:
+                        # Members stopped in an earlier call hold their last good state:
+                        # its energy is what their samples repeat (a state that is bad
+                        # from the start has none).
+                        e0 = kin[l] + pot[l]
+                        last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
+                    if not alive[l]:
+                        continue
+                    energy = kin[l] + pot[l]
+                    code = failure_code(energy - energy_ref[b0 + l], min_lam[l], min_area[l], call.min_stretch,
+                                        call.max_growth)
+                    if code == OK:
+                        last_e[l] = energy
+                        continue
+                    alive[l] = False
+                    n_alive -= 1
+                    status[b0 + l] = code
+                    fail_step[b0 + l] = step[b0 + l]
+                    if s > 0:
+                        # Keep the last good state: the one before the substep that broke it.
+                        copy_lane(cur, prev, l)
+                        ph[l] = prev_ph[l]
+                        step[b0 + l] -= 1
+                if s > 0 and s % every == 0:
+                    for l in range(L):
+                        store(records, s // every - 1, b0 + l, cur, l, last_e[l], ph[l])
+                if s == n_steps:
+                    break
+                if n_alive == 0:
+                    continue
+
+                for st in range(1, S):
+                    combination(flat_stages[st], flat_cur, flat_stages, flat_acc, wv, wx, st, h)
+                    for l in range(L):
+                        sph[l] = advanced_phase(ph[l], tc[st] * h, omega[l], np.floor)
+                    # The last stage of an FSAL method sits at the new state: it checks
+                    # it for the next step.
+                    forces(law, fsal and st == S - 1, stages[st], acc[st], sph, amp, net, b, forcing, lane)
+
+                # The new state goes into the buffer of the previous one, then the two swap.
+                combination(flat_prev, flat_cur, flat_stages, flat_acc, wv, wx, S, h)
+                for l in range(L):
+                    prev_ph[l] = ph[l]
+                    if alive[l]:
+                        ph[l] = advanced_phase(ph[l], h, omega[l], np.floor)
+                        step[b0 + l] += 1
+                        rhs_evals[b0 + l] += S - reuse
+                    else:
+                        copy_lane(prev, cur, l)
+                cur, prev = prev, cur
+                flat_cur, flat_prev = flat_prev, flat_cur
+
+            put_chunk(Q, cur, b0)
+            for l in range(L):
+                phase[b0 + l] = ph[l]
+
+    return run

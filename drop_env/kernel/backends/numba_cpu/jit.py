@@ -1,0 +1,64 @@
+"""How the numba kernel is compiled, and the model's formulas made callable from it.
+
+The formulas themselves live in :mod:`drop_env.physics` as plain arithmetic; here they
+are only registered with numba. Each is a small function of its own that LLVM inlines
+where it is called (numba links the callee into the caller's module before optimising
+it), so a spring's force is vectorised over members as if it were written in the loop.
+"""
+from __future__ import annotations
+
+from numba.extending import register_jitable
+
+from ....physics.energy import neo_hookean_energy, spring_energy
+from ....physics.forces import spring_force
+from ....physics.phase import advanced_phase, wrap_phase
+from ....physics.stability import failure_code, twice_signed_area
+from ....physics.step_control import step_factor
+
+# error_model="numpy": a zero-length spring gives inf/NaN (caught by the check) instead of
+# raising, and it keeps the division branch-free so the loops vectorise.
+JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+
+
+def _noalias_option() -> dict:
+    """``noalias=True`` where this numba can take it.
+
+    Without it LLVM cannot know that the state and its derivative are different arrays,
+    and guards the vector loop over members with some fifteen run-time overlap checks,
+    paid once per spring: a third of the spring pass for a chunk of 32 members. numba has the
+    flag (its parallel backend sets it) but does not expose it to ``@njit``; this maps it.
+    A numba without it runs the same code, only slower.
+    """
+    try:
+        from numba.core import cpu, options
+
+        if not hasattr(cpu.CPUTargetOptions, "noalias"):
+            cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
+        return {"noalias": True}
+    except (ImportError, AttributeError):
+        return {}
+
+
+# Everything compiled here only reads and writes arrays it is given (the buffers come
+# from numpy, :mod:`.workspace`), so it runs without numba's reference counting: with
+# it, every array argument and view is counted up and down, an atomic operation each,
+# which numba did not prune here and which cost a quarter of a single member's time.
+# ``_nrt`` is numba's own name for the flag (its njit option to keep NRT on).
+ENTRY = dict(JIT, _nrt=False)
+# The functions an entry point calls: compiled into it (and cached with it), so they
+# need no cache of their own, and no wrappers for calls from Python.
+INNER = dict(nogil=True, error_model="numpy", fastmath={"contract"}, _nrt=False, no_cpython_wrapper=True,
+             no_cfunc_wrapper=True)
+# For functions none of whose written arrays shares memory with another argument.
+INNER_NOALIAS = dict(INNER, **_noalias_option())
+
+# The formulas of drop_env.physics, callable from compiled code as they are (the Python
+# functions themselves stay untouched): numba compiles each for the numbers it is called
+# with and LLVM inlines it at the call.
+FORMULAS = (neo_hookean_energy, spring_energy, spring_force, twice_signed_area, failure_code, wrap_phase,
+            advanced_phase, step_factor)
+for _formula in FORMULAS:
+    register_jitable(error_model="numpy", fastmath={"contract"})(_formula)
+
+__all__ = ["JIT", "ENTRY", "INNER", "INNER_NOALIAS", "FORMULAS", "spring_energy", "spring_force", "twice_signed_area", "failure_code",
+           "advanced_phase", "step_factor"]

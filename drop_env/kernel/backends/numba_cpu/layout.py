@@ -1,0 +1,40 @@
+"""What the numba kernel passes between Python and its compiled code: named tuples of
+arrays and numbers (numba compiles attribute access on them to plain field reads).
+
+A chunk of L members is held as one array of shape (4, N, L): x, y, vx, vy of every mass,
+the members contiguous, so that every per-spring operation runs over L contiguous
+members and vectorises.
+"""
+from __future__ import annotations
+
+from collections import namedtuple
+
+# The whole batch, in place: q (4, N, B) and the State's per-member arrays.
+Batch = namedtuple("Batch", "q phase step status fail_step energy_ref rhs_evals step_size")
+# Per member: the forcing amplitude a′ and angular frequency ω = 2π f′.
+Drive = namedtuple("Drive", "amp omega")
+# The network: spring ends (in matching order, unsigned), rest lengths and their
+# inverses, the fixed masses and the corners (3, T) of the elements the fold test watches
+# (none: no fold test).
+Net = namedtuple("Net", "ei ej rest irest fixed corners")
+# The tableau as data: stage rows over the step's weights for velocities (wv) and
+# positions (wx), the stage times, the error weights, FSAL, the step-control exponent.
+Tableau = namedtuple("Tableau", "wv wx c err fsal exponent")
+# One call: substeps (intervals), the step dt, b′, forcing on, the blow-up limits, the
+# record spacing, members per chunk, the adaptive tolerances.
+Call = namedtuple("Call", "n_steps dt b forcing min_stretch max_growth every chunk rtol atol")
+# What is recorded (flags for positions, velocities, energy, phase) and the buffers:
+# states (T, 4, N, B), energies and phases (T, B).
+Records = namedtuple("Records", "rec states energy phase")
+# What a force pass writes besides the accelerations, per member: a′ sin φ, and with the
+# check the smallest spring stretch, the potential energy and the smallest element area;
+# and the forces (4, E) of a single member's springs.
+Lanes = namedtuple("Lanes", "sin_amp min_lam pot min_area springs")
+# A chunk's buffers: the state and the one before it (fixed steps) or at the end of the
+# last whole interval (adaptive), the stage states and their accelerations, a trial state
+# and its error estimate (adaptive); per member the phase, the phase kept with the
+# previous state, a′, ω, a stage phase, the kinetic and the last good energy, and for
+# adaptive steps the step, the step tried, the time into the interval, the error sum,
+# the energy kept, the intervals done and this pass's decisions.
+Work = namedtuple("Work", "cur prev stages acc trial err lane ph prev_ph amp omega sph kin last_e alive "
+                          "h hi tau errsum kept_e done lands take back landed")
