@@ -1,7 +1,6 @@
 """A Scene names everything a run needs; the engine builds only what it asks for."""
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 
@@ -9,6 +8,7 @@ from .network.spec import NetworkSpec
 from .physics.forces import DAMPING_LAWS
 from .physics.stability import Stability
 from .physics.tableaus import TABLEAUS
+from .physics.validation import flag, integer, real
 
 RECORDABLE = ("positions", "velocities", "energy", "phase")
 STARTS = ("lattice", "relaxed")
@@ -61,22 +61,25 @@ class Scene:
             raise ValueError(f"network={self.network!r} must be a NetworkSpec, e.g. NetworkSpec(rule='triangulated')")
         if self.damping not in DAMPING_LAWS:
             raise ValueError(f"unknown damping law {self.damping!r}; use one of {DAMPING_LAWS}")
-        if isinstance(self.b, bool) or not (isinstance(self.b, (int, float)) and math.isfinite(self.b) and self.b >= 0):
-            raise ValueError(f"b={self.b!r} must be a finite number >= 0 (the paper uses b′ = 1)")
+        b = real("b", self.b, "give a finite number >= 0 (the paper uses b′ = 1)")
+        if b < 0:
+            raise ValueError(f"b={b!r} must be a finite number >= 0 (the paper uses b′ = 1)")
+        self._set(b=b, forcing=flag("forcing", self.forcing))
         if self.integrator not in TABLEAUS:
             raise ValueError(f"unknown integrator {self.integrator!r}; use one of {tuple(TABLEAUS)}")
-        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and 0 < self.dt <= 0.1):
-            raise ValueError(f"dt={self.dt!r} must lie in (0, 0.1]; the paper uses 0.001")
+        dt = real("dt", self.dt, "give the step in (0, 0.1]; the paper uses 0.001")
+        if not 0 < dt <= 0.1:
+            raise ValueError(f"dt={dt!r} must lie in (0, 0.1]; the paper uses 0.001")
+        self._set(dt=dt, adaptive=flag("adaptive", self.adaptive))
         tab = TABLEAUS[self.integrator]
-        if not isinstance(self.adaptive, bool):
-            raise ValueError(f"adaptive={self.adaptive!r} must be True or False")
         if self.adaptive and not tab.adaptive:
             pairs = tuple(n for n, t in TABLEAUS.items() if t.adaptive)
             raise ValueError(f"integrator {self.integrator!r} has no error estimate for adaptive=True; use one of {pairs}")
         for name in ("rtol", "atol"):
-            tol = getattr(self, name)
-            if isinstance(tol, bool) or not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
+            tol = real(name, getattr(self, name), "give a tolerance in (0, 1), e.g. rtol=1e-6, atol=1e-9")
+            if not 0 < tol < 1:
                 raise ValueError(f"{name}={tol!r} must lie in (0, 1), e.g. rtol=1e-6, atol=1e-9")
+            self._set(**{name: tol})
         if self.adaptive and self.rtol < 1e-13:
             warnings.warn(f"rtol={self.rtol!r} is below what float64 arithmetic resolves (~1e-13): the "
                           "error estimate is rounding noise, steps shrink until the run stops", stacklevel=3)
@@ -90,7 +93,14 @@ class Scene:
         if unknown:
             raise ValueError(f"cannot record {unknown[0]!r}; choose from {RECORDABLE}")
         object.__setattr__(self, "record", tuple(dict.fromkeys(record)))
-        if not (isinstance(self.record_every, int) and self.record_every >= 1):
-            raise ValueError(f"record_every={self.record_every!r} must be an integer >= 1")
+        every = integer("record_every", self.record_every, "give the substeps between samples, e.g. 10")
+        if every < 1:
+            raise ValueError(f"record_every={every!r} must be an integer >= 1")
+        self._set(record_every=every)
         if not isinstance(self.stability, Stability):
             raise ValueError(f"stability={self.stability!r} must be a Stability(...)")
+
+    def _set(self, **values):
+        """Store validated values (a frozen dataclass): plain Python numbers and flags."""
+        for name, value in values.items():
+            object.__setattr__(self, name, value)

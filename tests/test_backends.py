@@ -147,3 +147,78 @@ def test_only_what_the_scene_asks_for_is_recorded(backend):
     roll = k.advance(k.initial_state(2), 20, 1.0, 1.0)
     assert set(roll.record) == {"energy"} and roll.record["energy"].shape == (2, 4)
     assert np.array_equal(roll.sample_steps, [[5, 10, 15, 20]] * 2)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba", "torch"])
+@pytest.mark.parametrize("adaptive", [False, True], ids=["fixed", "adaptive"])
+def test_phase_stays_in_one_period_when_a_step_spans_many(backend, adaptive):
+    # f′·dt ≥ 1: every step advances the phase by whole periods and a fraction. It stays
+    # in [0, 2π) and equals 2π f′ t modulo 2π, as exact arithmetic on the same float
+    # increments gives it (a′ = 0, so the forcing does not move the network).
+    sc = (Scene(integrator="dopri5", adaptive=True, dt=0.01, record=("phase",)) if adaptive
+          else Scene(dt=1e-3, record=("phase",)))
+    f = 1e6 + 123.456
+    k = build_kernel(sc, backend=backend)
+    roll = k.advance(k.initial_state(1), 40, 0.0, f)
+    phase = roll.record["phase"][0]
+    assert np.all((phase >= 0) & (phase < 2 * np.pi)), phase.max()
+    if not adaptive:
+        from fractions import Fraction
+        inc = Fraction(2 * np.pi * f) * Fraction(sc.dt)
+        want = [float((s * inc) % Fraction(2 * np.pi)) for s in range(1, 41)]
+        gap = np.mod(phase - want + np.pi, 2 * np.pi) - np.pi
+        assert np.abs(gap).max() < 1e-9
+
+
+def test_the_formulas_give_the_same_numbers_on_numbers_arrays_tensors_and_in_numba():
+    # One definition each: the spring force of every damping law, the stretch energy and
+    # the phase wrap, run by numpy on arrays, torch on tensors and numba on scalars.
+    import torch
+    from numba import njit
+
+    import drop_env.kernel.backends.numba_cpu.jit  # noqa: F401  (registers the formulas with numba)
+    from drop_env.physics.energy import spring_energy
+    from drop_env.physics.forces import LAW_CODES, spring_force
+    from drop_env.physics.phase import wrap_phase
+
+    rng = np.random.default_rng(3)
+    dx, dy, dvx, dvy = rng.normal(size=(4, 50))
+    inv_d = 1.0 / np.sqrt(dx * dx + dy * dy)
+    rest = rng.uniform(0.5, 2.0, 50)
+    p = np.concatenate([rng.uniform(0, 4 * np.pi, 25), rng.uniform(0, 1e5, 25)])
+
+    @njit(fastmath={"contract"})
+    def scalar(law, i):
+        fx, fy = spring_force(law, dx[i], dy[i], dvx[i], dvy[i], inv_d[i], 1.0 / rest[i], rest[i] ** 2, 0.7)
+        lam, u = spring_energy(1.0 / inv_d[i] ** 2, inv_d[i], rest[i], 1.0 / rest[i])
+        return fx, fy, lam, u, wrap_phase(p[i], np.floor)
+
+    t = torch.as_tensor
+    for law in LAW_CODES.values():
+        ref = (*spring_force(law, dx, dy, dvx, dvy, inv_d, 1.0 / rest, rest ** 2, 0.7),
+               *spring_energy(1.0 / inv_d ** 2, inv_d, rest, 1.0 / rest), wrap_phase(p, np.floor))
+        tor = (*spring_force(law, t(dx), t(dy), t(dvx), t(dvy), t(inv_d), t(1.0 / rest), t(rest ** 2), 0.7),
+               *spring_energy(t(1.0 / inv_d ** 2), t(inv_d), t(rest), t(1.0 / rest)), wrap_phase(t(p), torch.floor))
+        jit = np.array([scalar(law, i) for i in range(50)]).T
+        for r, a, b in zip(ref, tor, jit):
+            assert np.array_equal(a.numpy(), r)
+            # numba may fuse a multiply and an add (fastmath "contract", as the kernel is
+            # compiled): a rounding apart, of a phase p before its wrap too.
+            atol = 4 * np.spacing(p).max() if r is ref[-1] else 1e-14 * np.abs(r).max()
+            np.testing.assert_allclose(b, r, rtol=1e-14, atol=atol)
+
+
+@pytest.mark.slow
+def test_a_cold_compile_says_so_and_a_warm_start_does_not(tmp_path):
+    # From an empty numba cache the first call says on stderr that it compiles (and
+    # what); a second process finds the kernel cached and says nothing.
+    import os
+    import subprocess
+    import sys
+
+    code = "from drop_env import Scene, build_kernel\nk = build_kernel(Scene())\nk.advance(k.initial_state(1), 2, 1.0, 1.0)\n"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            for _ in range(2)]
+    assert "compiling the numba kernel for fixed steps, axial damping, one member at a time" in runs[0].stderr
+    assert "compiling" not in runs[1].stderr

@@ -214,3 +214,20 @@ def test_integrator_choices_are_validated():
         Scene(integrator="dopri5", adaptive=True, rtol=0.0)
     with pytest.raises(ValueError, match="atol"):
         Scene(integrator="dopri5", adaptive=True, atol=float("nan"))
+
+
+def test_dop853_coefficients_are_scipys():
+    # The coefficients are vendored (with their source named); where scipy has them (its
+    # private table of DOP853) they are the same numbers, and the tableau built from
+    # them is a consistent method (rows of a sum to c, b sums to 1: checked on build).
+    dp_scipy = pytest.importorskip("scipy.integrate._ivp.dop853_coefficients")
+    from drop_env.physics import dop853_coefficients as dp
+    from drop_env.physics.tableaus import TABLEAUS
+
+    s = dp.N_STAGES
+    assert s == dp_scipy.N_STAGES
+    assert np.array_equal(dp.C, dp_scipy.C[:s])
+    assert np.array_equal(dp.A, dp_scipy.A[:s, :s])
+    assert np.array_equal(dp.B, dp_scipy.B)
+    tab = TABLEAUS["dop853"]
+    assert np.array_equal(tab.a[:s, :s], dp.A) and np.array_equal(tab.b[:s], dp.B) and tab.fsal

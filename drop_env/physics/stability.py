@@ -20,8 +20,9 @@ decides alike.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from .validation import flag, real
 
 OK, NONFINITE, COMPRESSED, ENERGY, STEP_SIZE, FOLDED = 0, 1, 2, 3, 4, 5
 REASONS = {
@@ -58,12 +59,15 @@ class Stability:
     detect_folding: bool = True
 
     def __post_init__(self):
-        if not (math.isfinite(self.min_stretch) and 0.0 < self.min_stretch < 1.0):
-            raise ValueError(f"min_stretch={self.min_stretch!r} must lie in (0, 1), e.g. 0.05")
-        if not (math.isfinite(self.max_energy_growth) and self.max_energy_growth > 0.0):
-            raise ValueError(f"max_energy_growth={self.max_energy_growth!r} must be a positive finite number, e.g. 1e3")
-        if not isinstance(self.detect_folding, bool):
-            raise ValueError(f"detect_folding={self.detect_folding!r} must be True or False")
+        min_stretch = real("min_stretch", self.min_stretch, "give a fraction of the rest length in (0, 1), e.g. 0.05")
+        if not 0.0 < min_stretch < 1.0:
+            raise ValueError(f"min_stretch={min_stretch!r} must lie in (0, 1), e.g. 0.05")
+        growth = real("max_energy_growth", self.max_energy_growth, "give a positive energy per free mass, e.g. 1e3")
+        if not growth > 0.0:
+            raise ValueError(f"max_energy_growth={growth!r} must be a positive finite number, e.g. 1e3")
+        object.__setattr__(self, "min_stretch", min_stretch)
+        object.__setattr__(self, "max_energy_growth", growth)
+        object.__setattr__(self, "detect_folding", flag("detect_folding", self.detect_folding))
 
 
 def reason(code: int) -> str:

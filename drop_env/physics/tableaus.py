@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import dop853_coefficients as dp
 from .phase import advanced_phase
 
 @dataclass(frozen=True, eq=False)
@@ -146,16 +147,14 @@ _RK6_B = np.array([11 / 120, 0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120])
 def _dop853():
     """The 8th-order method of Dormand and Prince's DOP853 (Hairer, Nørsett and Wanner,
     Solving ODEs I, II.10) used at a fixed step: its 12 stages and, as a 13th, the FSAL
-    stage at the new state. The coefficients are read from scipy (``RK853``'s table),
-    which this package depends on anyway; DOP853's own error estimate combines two
-    embedded solutions and is not offered for adaptive stepping here."""
-    from scipy.integrate._ivp import dop853_coefficients as dp
-
+    stage at the new state (coefficients in :mod:`.dop853_coefficients`). DOP853's own
+    error estimate combines two embedded solutions and is not offered for adaptive
+    stepping here."""
     s = dp.N_STAGES
     a = np.zeros((s + 1, s + 1))
-    a[:s, :s] = dp.A[:s, :s]
+    a[:s, :s] = dp.A
     a[s, :s] = dp.B
-    c = np.append(dp.C[:s], 1.0)
+    c = np.append(dp.C, 1.0)
     return _t("dop853", 8, c, a, np.append(dp.B, 0.0), fsal=True)
 
 

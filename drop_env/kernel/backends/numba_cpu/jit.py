@@ -17,7 +17,7 @@ from ....physics.step_control import step_factor
 
 # error_model="numpy": a zero-length spring gives inf/NaN (caught by the check) instead of
 # raising, and it keeps the division branch-free so the loops vectorise.
-JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+_COMPILE = dict(nogil=True, error_model="numpy", fastmath={"contract"})
 
 
 def _noalias_option() -> dict:
@@ -44,11 +44,10 @@ def _noalias_option() -> dict:
 # it, every array argument and view is counted up and down, an atomic operation each,
 # which numba did not prune here and which cost a quarter of a single member's time.
 # ``_nrt`` is numba's own name for the flag (its njit option to keep NRT on).
-ENTRY = dict(JIT, _nrt=False)
+ENTRY = dict(_COMPILE, cache=True, _nrt=False)
 # The functions an entry point calls: compiled into it (and cached with it), so they
 # need no cache of their own, and no wrappers for calls from Python.
-INNER = dict(nogil=True, error_model="numpy", fastmath={"contract"}, _nrt=False, no_cpython_wrapper=True,
-             no_cfunc_wrapper=True)
+INNER = dict(_COMPILE, _nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 # For functions none of whose written arrays shares memory with another argument.
 INNER_NOALIAS = dict(INNER, **_noalias_option())
 
@@ -58,7 +57,7 @@ INNER_NOALIAS = dict(INNER, **_noalias_option())
 FORMULAS = (neo_hookean_energy, spring_energy, spring_force, twice_signed_area, failure_code, wrap_phase,
             advanced_phase, step_factor)
 for _formula in FORMULAS:
-    register_jitable(error_model="numpy", fastmath={"contract"})(_formula)
+    register_jitable(error_model=_COMPILE["error_model"], fastmath=_COMPILE["fastmath"])(_formula)
 
-__all__ = ["JIT", "ENTRY", "INNER", "INNER_NOALIAS", "FORMULAS", "spring_energy", "spring_force", "twice_signed_area", "failure_code",
-           "advanced_phase", "step_factor"]
+__all__ = ["ENTRY", "INNER", "INNER_NOALIAS", "FORMULAS", "spring_energy", "spring_force", "twice_signed_area",
+           "failure_code", "advanced_phase", "step_factor"]

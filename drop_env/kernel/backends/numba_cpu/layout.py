@@ -28,7 +28,7 @@ Call = namedtuple("Call", "n_steps dt b forcing min_stretch max_growth every chu
 Records = namedtuple("Records", "rec states energy phase")
 # What a force pass writes besides the accelerations, per member: a′ sin φ, and with the
 # check the smallest spring stretch, the potential energy and the smallest element area;
-# and the forces (4, E) of a single member's springs.
+# and, for a single member, each spring's force, d·d and 1/Δ (4, E).
 Lanes = namedtuple("Lanes", "sin_amp min_lam pot min_area springs")
 # A chunk's buffers: the state and the one before it (fixed steps) or at the end of the
 # last whole interval (adaptive), the stage states and their accelerations, a trial state
