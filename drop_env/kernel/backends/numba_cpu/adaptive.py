@@ -12,7 +12,7 @@ from ....physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE
 from .combinations import combine, combine_lanes, combine_partitioned
 from .forces import derivative_lanes, derivative_single, kinetic
 from .jit import ENTRY, INNER_NOALIAS, advanced_phase, failure_code, step_factor
-from .records import get_chunk, put_chunk, store
+from .records import copy_members, store
 from .workspace import carve
 
 
@@ -134,8 +134,8 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
             flat_trial = trial.reshape(size)
             flat_stages = stages.reshape((S, size))
             flat_acc = acc.reshape((S, size // 2))
-            get_chunk(cur, Q, b0)
-            get_chunk(kept, Q, b0)
+            copy_members(cur, 0, Q, b0, L)
+            copy_members(kept, 0, Q, b0, L)
             for l in range(L):
                 ph[l] = kept_ph[l] = phase[b0 + l]
                 amp[l] = drive.amp[b0 + l]
@@ -243,7 +243,7 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
             for l in range(L):
                 for m in range(done[l] // every, n_steps // every):
                     store(records, m, b0 + l, cur, l, last_e[l], ph[l])
-            put_chunk(Q, cur, b0)
+            copy_members(Q, b0, cur, 0, L)
             for l in range(L):
                 phase[b0 + l] = ph[l]
                 step_size[b0 + l] = h[l]

@@ -11,7 +11,7 @@ from ....physics.stability import OK
 from .combinations import combine, combine_partitioned
 from .forces import derivative_lanes, derivative_single, kinetic
 from .jit import ENTRY, advanced_phase, failure_code
-from .records import copy_flat, copy_lane, get_chunk, put_chunk, store
+from .records import copy_members, store
 from .workspace import carve
 
 
@@ -60,8 +60,8 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
             flat_prev = prev.reshape(size)
             flat_stages = stages.reshape((S, size))
             flat_acc = acc.reshape((S, size // 2))
-            get_chunk(cur, Q, b0)
-            get_chunk(prev, Q, b0)
+            copy_members(cur, 0, Q, b0, L)
+            copy_members(prev, 0, Q, b0, L)
             n_alive = 0
             for l in range(L):
                 ph[l] = prev_ph[l] = phase[b0 + l]
@@ -73,7 +73,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
             for s in range(n_steps + 1):
                 reuse = fsal and s > 0
                 if reuse:
-                    copy_flat(flat_acc[0], flat_acc[S - 1])
+                    copy_members(acc[0], 0, acc[S - 1], 0, L)
                 else:
                     # Checked, unless the last stage of the step before checked it. (The
                     # flag is data, not a constant: one compiled force pass serves
@@ -101,7 +101,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                     fail_step[b0 + l] = step[b0 + l]
                     if s > 0:
                         # Keep the last good state: the one before the substep that broke it.
-                        copy_lane(cur, prev, l)
+                        copy_members(cur, l, prev, l, 1)
                         ph[l] = prev_ph[l]
                         step[b0 + l] -= 1
                 if s > 0 and s % every == 0:
@@ -129,11 +129,11 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                         step[b0 + l] += 1
                         rhs_evals[b0 + l] += S - reuse
                     else:
-                        copy_lane(prev, cur, l)
+                        copy_members(prev, l, cur, l, 1)
                 cur, prev = prev, cur
                 flat_cur, flat_prev = flat_prev, flat_cur
 
-            put_chunk(Q, cur, b0)
+            copy_members(Q, b0, cur, 0, L)
             for l in range(L):
                 phase[b0 + l] = ph[l]
 

@@ -44,7 +44,7 @@ def _noalias_option() -> dict:
 # it, every array argument and view is counted up and down, an atomic operation each,
 # which numba did not prune here and which cost a quarter of a single member's time.
 # ``_nrt`` is numba's own name for the flag (its njit option to keep NRT on).
-ENTRY = dict(_COMPILE, cache=True, _nrt=False)
+ENTRY = dict(_COMPILE, cache=True, _nrt=False, no_cfunc_wrapper=True)
 # The functions an entry point calls: compiled into it (and cached with it), so they
 # need no cache of their own, and no wrappers for calls from Python.
 INNER = dict(_COMPILE, _nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True)

@@ -9,39 +9,14 @@ from .jit import INNER
 
 
 @njit(**INNER)
-def get_chunk(cur, Q, b0):
-    """The chunk's state cur (4, N, L) takes members b0.. of the batch Q (4, N, B)."""
-    C, N, L = cur.shape
-    for c in range(C):
-        for n in range(N):
-            for l in range(L):
-                cur[c, n, l] = Q[c, n, b0 + l]
-
-
-@njit(**INNER)
-def put_chunk(Q, cur, b0):
-    """Members b0.. of the batch Q take the chunk's state cur (4, N, L)."""
-    C, N, L = cur.shape
-    for c in range(C):
-        for n in range(N):
-            for l in range(L):
-                Q[c, n, b0 + l] = cur[c, n, l]
-
-
-@njit(**INNER)
-def copy_lane(dst, src, l):
-    """Lane l of dst (4, N, L) takes lane l of src."""
+def copy_members(dst, d0, src, s0, L):
+    """Members d0..d0+L-1 of dst (C, N, ·) take members s0..s0+L-1 of src: a chunk from
+    the batch and back, a member's lane from another state, one stage's accelerations."""
     C, N, _ = src.shape
     for c in range(C):
         for n in range(N):
-            dst[c, n, l] = src[c, n, l]
-
-
-@njit(**INNER)
-def copy_flat(dst, src):
-    """dst[:] = src for flat arrays."""
-    for z in range(src.shape[0]):
-        dst[z] = src[z]
+            for l in range(L):
+                dst[c, n, d0 + l] = src[c, n, s0 + l]
 
 
 @njit(**INNER)
