@@ -61,9 +61,16 @@ def spring_forces(x, v, edges, rest, damping: str, b: float) -> np.ndarray:
     """Force of each spring on its first mass i: (B, E, 2)."""
     if damping not in LAW_CODES:
         raise ValueError(f"unknown damping law {damping!r}; use one of {DAMPING_LAWS}")
-    d, dist = spring_vectors(x, edges)
-    dv = (None, None) if damping == "none" else (v[:, edges[:, 1]] - v[:, edges[:, 0]]).transpose(2, 0, 1)
-    fx, fy = spring_force(LAW_CODES[damping], d[..., 0], d[..., 1], *dv, 1.0 / dist, 1.0 / rest, rest * rest, b)
+    # Coordinates first, (2, B, E): each component a contiguous array.
+    i, j = edges[:, 0], edges[:, 1]
+    xt = np.moveaxis(x, -1, 0)
+    dx, dy = xt[:, :, j] - xt[:, :, i]
+    dv = (None, None)
+    if damping != "none":
+        vt = np.moveaxis(v, -1, 0)
+        dv = vt[:, :, j] - vt[:, :, i]
+    inv_d = 1.0 / np.sqrt(dx * dx + dy * dy)
+    fx, fy = spring_force(LAW_CODES[damping], dx, dy, *dv, inv_d, 1.0 / rest, rest * rest, b)
     return np.stack([fx, fy], axis=-1)
 
 

@@ -22,8 +22,10 @@ class NumpyKernel(Kernel):
         min_lam = lam.min(axis=1)
         min_area = np.full(len(x), np.inf)
         if stab.detect_folding:
-            corners = [x[:, net.triangles[:, k]] for k in range(3)]
-            min_area = twice_signed_area(*(c[..., q] for c in corners for q in (0, 1))).min(axis=1)
+            # (2, B, T, 3): the coordinates of every element's corners, gathered at once.
+            c = np.moveaxis(x, -1, 0)[:, :, net.triangles]
+            min_area = twice_signed_area(c[0, ..., 0], c[1, ..., 0], c[0, ..., 1], c[1, ..., 1],
+                                         c[0, ..., 2], c[1, ..., 2]).min(axis=1)
         code = failure_code(energy - energy_ref, min_lam, min_area, stab.min_stretch, self.energy_growth_bound)
         return code.astype(np.int8), energy
 
