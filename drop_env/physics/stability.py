@@ -86,12 +86,13 @@ def failure_code(energy_gain, min_stretch_seen, min_area, min_stretch, max_gain)
     stretch, its smallest :func:`twice_signed_area` of an element (+inf when folding is
     not detected) and the limits.
 
-    Plain arithmetic, so that it runs alike on numbers, arrays and tensors: x − x is 0
-    for a finite x and NaN for ±inf or NaN, and a comparison times a code is that code
-    or 0. Once the numbers are finite each test and its opposite are exact complements.
+    Plain arithmetic, so that it runs alike on numbers, arrays and tensors: t − t is 0
+    for a finite t and NaN for ±inf or NaN (t the sum of the two numbers a blow-up makes
+    non-finite), and a comparison times a code is that code or 0. Once the numbers are
+    finite each test and its opposite are exact complements.
     """
-    nonfinite = (energy_gain - energy_gain != 0.0) | (min_stretch_seen - min_stretch_seen != 0.0)
-    finite = (energy_gain - energy_gain == 0.0) & (min_stretch_seen - min_stretch_seen == 0.0)
-    return nonfinite * NONFINITE + finite * (
-        (min_stretch_seen < min_stretch) * COMPRESSED + (min_stretch_seen >= min_stretch) * (
-            (min_area <= 0.0) * FOLDED + (min_area > 0.0) * (energy_gain > max_gain) * ENERGY))
+    total = energy_gain + min_stretch_seen
+    finite = total - total == 0.0
+    code = (min_stretch_seen < min_stretch) * COMPRESSED + (min_stretch_seen >= min_stretch) * (
+        (min_area <= 0.0) * FOLDED + (min_area > 0.0) * (energy_gain > max_gain) * ENERGY)
+    return NONFINITE + finite * (code - NONFINITE)

@@ -279,6 +279,16 @@ class TorchKernel(Kernel):
         accelerations. ``h`` a float (fixed) or a (B,) float64 tensor (adaptive)."""
         adaptive = isinstance(h, torch.Tensor)
         hx = h.to(x.dtype)[None, None, :] if adaptive else h
+        # The phase at each stage time, made once per distinct c (RK4's two stages at
+        # c = 1/2 share one, its last stage and the new state c = 1): a handful of small
+        # tensor operations each, which count where a substep is as small as one member.
+        phases = {}
+
+        def phase_at(c):
+            if c not in phases:
+                phases[c] = advanced_phase(ph, c * h, omega, torch.floor)
+            return phases[c]
+
         V, A = [], []
         for s in range(len(self._b)):
             Vs = self._weighted(v, hx, self._a[s][:s], A)
@@ -287,13 +297,13 @@ class TorchKernel(Kernel):
             if s == 0 and acc0 is not None:
                 A.append(acc0)
             else:
-                A.append(self._accel(Xs, Vs, advanced_phase(ph, self._c[s] * h, omega, torch.floor), a))
+                A.append(self._accel(Xs, Vs, phase_at(self._c[s]), a))
         xn = self._weighted(x, hx, self._b_pos, V)
         vn = self._weighted(v, hx, self._b, A)
         err = None
         if self._b_err is not None:
             err = (self._weighted(None, hx, self._b_err, V), self._weighted(None, hx, self._b_err, A))
-        return xn, vn, advanced_phase(ph, h, omega, torch.floor), err, A[-1]
+        return xn, vn, phase_at(1.0), err, A[-1]
 
     # ---------------------------------------------------------------- substeps
 
