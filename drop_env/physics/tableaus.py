@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TWO_PI = 2.0 * np.pi
+from . import dop853_coefficients as dp
+from .phase import advanced_phase
 
 @dataclass(frozen=True, eq=False)
 class ButcherTableau:
@@ -146,16 +147,14 @@ _RK6_B = np.array([11 / 120, 0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120])
 def _dop853():
     """The 8th-order method of Dormand and Prince's DOP853 (Hairer, Nørsett and Wanner,
     Solving ODEs I, II.10) used at a fixed step: its 12 stages and, as a 13th, the FSAL
-    stage at the new state. The coefficients are read from scipy (``RK853``'s table),
-    which this package depends on anyway; DOP853's own error estimate combines two
-    embedded solutions and is not offered for adaptive stepping here."""
-    from scipy.integrate._ivp import dop853_coefficients as dp
-
+    stage at the new state (coefficients in :mod:`.dop853_coefficients`). DOP853's own
+    error estimate combines two embedded solutions and is not offered for adaptive
+    stepping here."""
     s = dp.N_STAGES
     a = np.zeros((s + 1, s + 1))
-    a[:s, :s] = dp.A[:s, :s]
+    a[:s, :s] = dp.A
     a[s, :s] = dp.B
-    c = np.append(dp.C[:s], 1.0)
+    c = np.append(dp.C, 1.0)
     return _t("dop853", 8, c, a, np.append(dp.B, 0.0), fsal=True)
 
 
@@ -201,11 +200,6 @@ def _weighted(base, h, weights, terms):
     return out
 
 
-def wrap_phase(phase):
-    """φ in [0, 2π) after a step from [0, 2π) (one subtraction: a step is shorter than a period)."""
-    return np.where(phase >= TWO_PI, phase - TWO_PI, phase)
-
-
 def rk_step(accel, x, v, phase, omega, h, tab: ButcherTableau, acc0=None):
     """One step of a (partitioned) explicit RK method for x' = v, v' = accel(x, v, φ),
     φ' = ω. ``h`` is a number or one step per member (B,); ``acc0`` the accelerations at
@@ -225,10 +219,10 @@ def rk_step(accel, x, v, phase, omega, h, tab: ButcherTableau, acc0=None):
         if s == 0 and acc0 is not None:
             A.append(acc0)
         else:
-            A.append(accel(Xs, Vs, wrap_phase(phase + tab.c[s] * hb * omega)))
+            A.append(accel(Xs, Vs, advanced_phase(phase, tab.c[s] * hb, omega, np.floor)))
     x_new = _weighted(x, hx, tab.b_pos, V)
     v_new = _weighted(v, hx, tab.b, A)
     err = None
     if tab.adaptive:
         err = (_weighted(0.0, hx, tab.b_err, V), _weighted(0.0, hx, tab.b_err, A))
-    return x_new, v_new, wrap_phase(phase + hb * omega), err, A
+    return x_new, v_new, advanced_phase(phase, hb, omega, np.floor), err, A
