@@ -582,7 +582,7 @@ def main(argv=None):
     best_easy = next(r for r in rows_easy if r["matches"])
     best_wall = min((r for r in rows if r["matches"]), key=lambda r: r["wall"])
     ratio = paper_row["evals"] / best["evals"]
-    # The same judged on the error at t = horizon alone (the brief's measure), to show
+    # The same judged on the error at t = horizon alone (a single end-point error), to show
     # that the checkpoints do not decide the outcome.
     best_end = next(r for r in summarise(points, damped, "error_end") if r["matches"])
     print(f"\njudged at t = {horizon} only: cheapest match {best_end['setting'].label}, "
@@ -690,7 +690,7 @@ def recommend(long: dict, points: list[Point]) -> dict | None:
     """Two readings of "the cheapest setting that leaves each derived result unchanged".
 
     cheapest: the cheapest candidate whose class, lobes and peak are unchanged on every
-    case under every protocol, as the issue asks.
+    case under every protocol.
     with margin (the one to make a default): a fixed-step candidate as above whose method,
     run at the next tested step at least 1.5× larger, still leaves every result unchanged,
     and which runs every short-horizon case (the hard one included) without a blow-up at

@@ -222,3 +222,36 @@ def test_a_cold_compile_says_so_and_a_warm_start_does_not(tmp_path):
             for _ in range(2)]
     assert "compiling the numba kernel for fixed steps, axial damping, one member at a time" in runs[0].stderr
     assert "compiling" not in runs[1].stderr
+
+
+@pytest.mark.parametrize("backend, options", [("numpy", {}), ("numba", {"chunk": 4, "threads": 1}),
+                                              ("torch", {"dtype": "float32"})])
+def test_a_kernel_pickles_as_its_scene_and_options(backend, options):
+    """A pickled kernel carries no compiled code or tensors (compiled code pickled by value
+    would compile again, uncached, where it is loaded): it is rebuilt from its scene and
+    options and advances exactly as the original."""
+    import io
+    import pickle
+
+    if backend == "torch":
+        pytest.importorskip("torch")
+    scene = Scene(dt=0.01, record=("positions",), record_every=5)
+    kernel = build_kernel(scene, backend, **options)
+    kernel.advance(kernel.initial_state(2), 10, 4.8, 1.38)  # built and run: whatever it caches exists
+    carried = []
+
+    class Spy(pickle.Pickler):
+        def reducer_override(self, obj):
+            carried.append(type(obj).__module__.split(".")[0])
+            return NotImplemented
+
+    buffer = io.BytesIO()
+    Spy(buffer).dump(kernel)
+    assert "numba" not in carried and "torch" not in carried
+    assert len(buffer.getvalue()) < 2048  # a scene and a few options, no arrays
+    again = pickle.loads(buffer.getvalue())
+    assert type(again) is type(kernel) and again.scene == scene and again.options() == kernel.options()
+    st = kernel.initial_state(3, perturbation=0.01, rng=1)
+    a, b = kernel.advance(st, 20, 4.8, 1.38), again.advance(st, 20, 4.8, 1.38)
+    np.testing.assert_array_equal(a.state.positions, b.state.positions)
+    np.testing.assert_array_equal(a.record["positions"], b.record["positions"])

@@ -51,20 +51,7 @@ class DropCore:
         self.elapsed = np.zeros(batch, np.int64)
         self.task.reset(batch, np.arange(batch), self.state)
 
-    # -- pickling and closing -----------------------------------------------------------
-    def __getstate__(self):
-        # The kernel is a function of the config and may hold compiled code (numba
-        # dispatchers, torch devices) that pickles by value and would be compiled again,
-        # without numba's cache, in the process that unpickles it: it is rebuilt instead.
-        state = self.__dict__.copy()
-        state["kernel"] = None
-        return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        if not self.closed:
-            self.kernel = build_kernel(self.config.scene, backend=self.config.backend)
-
+    # -- closing (a kernel pickles as its scene and options, so the core pickles as is) --
     def close(self) -> None:
         """Release the kernel; stepping or resetting afterwards raises."""
         self.closed = True

@@ -34,6 +34,10 @@ def _as_batch(name: str, value, batch: int, hint: str, low: float | None = 0.0) 
     return arr
 
 
+def _rebuild(cls, scene, options):
+    return cls(scene, **options)
+
+
 class Kernel:
     """Advances B independent networks of one scene, each with its own a′ and f′."""
 
@@ -45,6 +49,18 @@ class Kernel:
         self.scene = scene
         self.network = Network.from_spec(scene.network)
         self.tableau = get_tableau(scene.integrator)
+
+    def options(self) -> dict:
+        """The keyword options this kernel was built with besides its scene: with the
+        scene, all it is rebuilt from."""
+        return {}
+
+    def __reduce__(self):
+        # A kernel is a function of its scene and options. What it builds from them (numba
+        # entry points, torch tensors and graphs) is rebuilt where it is unpickled rather
+        # than carried: compiled code pickled by value would be compiled again there,
+        # without numba's cache.
+        return (_rebuild, (type(self), self.scene, self.options()))
 
     @property
     def energy_growth_bound(self) -> float:

@@ -146,6 +146,10 @@ class TorchKernel(Kernel):
         # Compiled graphs are shared by kernels with the same scene physics and dtype.
         self._step = torch.compile(step) if mode.startswith("compile") else step
 
+    def options(self) -> dict:
+        dtype = next(name for name, t in DTYPES.items() if t == self.dtype)
+        return {"device": str(self.device), "dtype": dtype, "compile": self.compile_mode, "scatter": self.scatter}
+
     # ---------------------------------------------------------------- set-up
 
     def _constants(self):

@@ -141,6 +141,9 @@ class NumbaKernel(Kernel):
         self._constants = (bool(scene.adaptive), LAW_CODES[scene.damping], tab.a_x is not None)
         self._called: set[bool] = set()  # the paths (single or not) already run in this process
 
+    def options(self) -> dict:
+        return {"chunk": self.chunk, "threads": self.threads}
+
     def _path(self, single: bool) -> str:
         adaptive, _, partitioned = self._constants
         return (f"{'adaptive' if adaptive else 'fixed'} steps, {self.scene.damping} damping"
