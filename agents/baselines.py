@@ -184,3 +184,135 @@ class SweepHoldController:
             self._index = np.where(move, (self._index + 1) % len(self.candidates), self._index)
             self._here[move], self._best[move], self._stall[move] = 0, 0.0, 0
         return self.candidates[self._index]
+
+
+def episode_steps(env_id: str, env_kwargs: dict | None = None) -> int:
+    """The steps of a full episode: the ``max_episode_steps`` given, else the id's limit."""
+    import gymnasium as gym
+
+    steps = (env_kwargs or {}).get("max_episode_steps") or gym.spec(env_id).max_episode_steps
+    if not steps:
+        raise ValueError(f"{env_id} has no time limit; give max_episode_steps in the env kwargs")
+    return int(steps)
+
+
+@dataclass
+class SchedulePolicy:
+    """A piecewise-constant forcing per target, indexed by the time since the target was
+    set (the reset or the last switch): ``table[c, g, k]`` is the action of candidate c for
+    the target ``goals[g]`` during steps k·``segment_steps`` .. (k+1)·``segment_steps`` − 1
+    since the switch (the last segment held to the end). It knows only the current target
+    (:func:`agents.goals.goal_of`); with ``goals=()`` (an env without targets) there is one
+    schedule, from the reset. Member i follows candidate ``which[i]`` (default all 0).
+
+    A target switched at the start of step k shows in that step's info, so the new
+    schedule starts at step k + 1, one step into its time since the switch."""
+
+    table: np.ndarray
+    goals: tuple[int, ...] = ()
+    segment_steps: int = 1
+    name: str = "schedule"
+    which: np.ndarray | None = None
+    forcing: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        t = np.asarray(self.table, np.float32)
+        if t.ndim == 3:
+            t = t[None]
+        if t.ndim != 4 or t.shape[-1] != 2 or t.shape[1] != max(1, len(self.goals)):
+            raise ValueError(f"table of shape {np.shape(self.table)} must be (candidates, max(1, len(goals))="
+                             f"{max(1, len(self.goals))}, segments, 2)")
+        if not np.all(np.abs(t) <= 1.0):
+            raise ValueError("table holds actions outside [-1, 1]; clip them")
+        self.table = t
+        self.goals = tuple(int(g) for g in self.goals)
+        self.segment_steps = integer("segment_steps", self.segment_steps, low=1, hint="steps per segment, e.g. 16")
+
+    @classmethod
+    def constant(cls, action, name: str = "constant", forcing=None) -> "SchedulePolicy":
+        return cls(np.asarray(action, np.float32).reshape(1, 1, 1, 2), name=name, forcing=forcing)
+
+    @classmethod
+    def per_goal(cls, actions: dict[int, tuple[float, float]], name: str = "oracle-constant") -> "SchedulePolicy":
+        """Hold the action of the current target, changed as soon as the target switches."""
+        goals = tuple(sorted(actions))
+        return cls(np.array([[[actions[g]] for g in goals]], np.float32), goals, 1, name)
+
+    def start(self, n: int, env=None) -> None:
+        self._n = n
+        self._which = np.zeros(n, np.int64) if self.which is None else np.asarray(self.which, np.int64)
+        if self._which.shape != (n,) or self._which.max() >= len(self.table):
+            raise ValueError(f"which must give one of {len(self.table)} candidates to each of the {n} members")
+        self._goal = None
+        self._since = np.zeros(n, np.int64)
+
+    def _slot(self, goal: np.ndarray) -> np.ndarray:
+        if not self.goals:
+            return np.zeros(self._n, np.int64)
+        known = np.asarray(self.goals)
+        # a target the table has no row for takes the row of the nearest lobe count
+        return np.argmin(np.abs(goal[:, None] - known[None, :]), axis=1)
+
+    def act(self, obs, info) -> np.ndarray:
+        from .goals import goal_of, switched
+
+        goal = goal_of(obs, info, self._n)
+        if self._goal is None:  # the first step after the reset
+            self._since[:] = 0
+        else:
+            new = switched(info, self._n) | (goal != self._goal)
+            self._since = np.where(new, 1, self._since + 1)
+        self._goal = goal
+        k = np.minimum(self._since // self.segment_steps, self.table.shape[2] - 1)
+        return self.table[self._which, self._slot(goal), k]
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Constant forcings held for whole training episodes: cell c holds ``actions[c]``
+    ((a′, f′) = ``forcing[c]``, a grid ``a`` × ``f``) on each of the same m episodes;
+    ``returns`` (cells, m). ``goal_scores[g]`` (cells,) is, for each lobe count g the env
+    reports shares of, the cell's mean per-step share of g minus its control cost: the
+    reward it would earn with g as the target throughout."""
+
+    actions: np.ndarray
+    forcing: np.ndarray
+    a: np.ndarray
+    f: np.ndarray
+    returns: np.ndarray
+    goal_scores: dict
+    goals_seen: tuple[int, ...]
+
+    def best(self) -> int:
+        return int(np.argmax(self.returns.mean(axis=1)))
+
+    def best_for(self, goal: int) -> int:
+        return int(np.argmax(self.goal_scores[goal]))
+
+
+def grid_evaluate(env_id: str, env_kwargs: dict | None = None, na: int = 7, nf: int = 10, episodes: int = 2,
+                  seed: int = 0, progress: bool = False) -> Grid:
+    """Hold each of na × nf actions spanning the action box on the same ``episodes``
+    training episodes (seeds ``seed`` .., far from the test seeds), all na·nf·episodes
+    members in ONE vector env."""
+    from .rollouts import run_episodes
+
+    na, nf = integer("na", na, low=1, hint="grid points over a′"), integer("nf", nf, low=1, hint="grid points over f′")
+    m = integer("episodes", episodes, low=1, hint="training episodes per cell")
+    ua, uf = np.meshgrid(np.linspace(-1, 1, na), np.linspace(-1, 1, nf), indexing="ij")
+    cells = np.stack([ua.ravel(), uf.ravel()], axis=-1).astype(np.float32)
+    members = np.repeat(cells, m, axis=0)  # member c·m + j: cell c on episode j
+    policy = GridPolicy(members, name=f"grid {na}×{nf}")
+    ep = run_episodes(env_id, policy, len(members), [seed + j for j in range(m)] * len(cells), env_kwargs, progress,
+                      trace=True, sum_keys=("lobe_shares", "reward_control"))
+    a_all, f_all = policy.forcing
+    forcing = np.stack([a_all, f_all], axis=-1)[::m]
+    goal_scores = {}
+    if ep.sums and "lobe_shares" in ep.sums:
+        per_step = (ep.sums["lobe_shares"] + ep.sums["reward_control"][:, None]) / np.maximum(ep.lengths, 1)[:, None]
+        per_cell = per_step.reshape(len(cells), m, -1).mean(axis=1)
+        goal_scores = {g: per_cell[:, g - 1] for g in range(1, per_cell.shape[1] + 1)}
+    goals = ep.trace["goal"]
+    seen = tuple(sorted(int(g) for g in np.unique(goals[goals >= 1])))
+    return Grid(cells, forcing, forcing[::nf, 0].copy(), forcing[:nf, 1].copy(), ep.returns.reshape(len(cells), m),
+                goal_scores, seen)

@@ -65,3 +65,59 @@ def plot_runs(runs: dict[str, list[list[dict]]], path: str | Path, title: str, b
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def seed_band(values: np.ndarray, level: float = 0.95, reps: int = 2000, seed: int = 0):
+    """Per column of ``values`` (seeds, bins; NaN: no episode in the bin) the mean over
+    seeds and the percentile-bootstrap interval of that mean (seeds drawn with
+    replacement); the interval is NaN where fewer than 2 seeds have the bin."""
+    v = np.asarray(values, float)
+    mean, lo, hi = (np.full(v.shape[1], np.nan) for _ in range(3))
+    rng = np.random.default_rng(seed)
+    for j in range(v.shape[1]):
+        x = v[np.isfinite(v[:, j]), j]
+        if x.size:
+            mean[j] = x.mean()
+        if x.size >= 2:
+            boot = x[rng.integers(0, x.size, (reps, x.size))].mean(axis=1)
+            lo[j], hi[j] = np.percentile(boot, [50 * (1 - level), 50 * (1 + level)])
+    return mean, lo, hi
+
+
+def plot_bands(curves: dict[str, dict], path: str | Path, title: str,
+               references: dict[str, float] | None = None) -> Path:
+    """One line per label: the mean over seeds of the binned training return (``curves[label]``:
+    ``edges`` and per seed ``returns``, None for an empty bin), with its 95 % bootstrap band
+    over seeds; horizontal lines for ``references`` (the baselines' test means)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    for label, c in curves.items():
+        edges = np.asarray(c["edges"], float)
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        v = np.array([[np.nan if r is None else r for r in run] for run in c["returns"]], float)
+        mean, lo, hi = seed_band(v)
+        ok = np.isfinite(mean)
+        line, = ax.plot(centres[ok], mean[ok], marker="o", ms=3, label=f"{label} (mean of {len(v)} seeds)")
+        band = ok & np.isfinite(lo)
+        if band.any():
+            ax.fill_between(centres[band], lo[band], hi[band], color=line.get_color(), alpha=0.2, lw=0)
+    styles = iter(zip(["--", ":", "-.", (0, (5, 2, 1, 2)), (0, (1, 3))],
+                      ["0.35", "tab:red", "tab:green", "tab:purple", "tab:brown"]))
+    for label, value in (references or {}).items():
+        ls, colour = next(styles, ("--", "0.35"))
+        ax.axhline(value, color=colour, ls=ls, lw=1.3, label=label)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("training episode return")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

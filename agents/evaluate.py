@@ -55,13 +55,15 @@ def summarize(returns) -> dict:
 
 
 def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None = None,
-             progress: bool = False) -> dict:
+             progress: bool = False, time_to_target: bool = False) -> dict:
     """Score ``policies[s]`` on the episodes of seed s (one policy per seed: the same
-    object repeated for a baseline, one trained run per seed for PPO)."""
+    object repeated for a baseline, one trained run per seed for PPO). With
+    ``time_to_target`` the result also holds, per seed, every segment's time to target
+    (:mod:`agents.time_to_target`; ``time`` None where the target was not reached)."""
     if isinstance(episodes, bool) or not isinstance(episodes, numbers.Integral) or episodes < 1:
         raise UserError(f"--episodes {episodes!r} must be an integer >= 1")
     episodes = int(episodes)
-    runs = [run_episodes(env_id, p, episodes, EVAL_SEED + 1000 * s, env_kwargs, progress)
+    runs = [run_episodes(env_id, p, episodes, EVAL_SEED + 1000 * s, env_kwargs, progress, trace=time_to_target)
             for s, p in enumerate(policies)]
     out = summarize([r.returns for r in runs])
     steps = np.concatenate([r.lengths for r in runs])
@@ -72,6 +74,11 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
         "mean_length": float(steps.mean()),
         "blow_ups": int(sum(r.blew_up.sum() for r in runs)),
     })
+    if time_to_target:
+        from .time_to_target import segments
+
+        out["segments"] = [[{**seg, "time": seg["time"] if np.isfinite(seg["time"]) else None}
+                            for seg in segments(r.trace)] for r in runs]
     forcing = getattr(policies[0], "forcing", None)
     if forcing is not None:
         out["forcing"] = {"a": forcing[0], "f": forcing[1]}

@@ -2,6 +2,10 @@
 
     python -m agents.results                  # run what is missing, then write the report
     python -m agents.results --report-only    # rewrite docs/BASELINES.md from the cache
+    python -m agents.results --set v1         # the v1 study (agents/results_v1.py)
+
+This is the v0 study (``--set v0``, the default), kept as it was; its part of
+docs/BASELINES.md follows the v1 part, which rewriting it leaves as it is.
 
 For each env id at its default target: the best constant forcing by grid search (on
 training seeds), then random, best constant, sweep-hold and PPO (``--seeds`` runs of
@@ -343,23 +347,35 @@ def _late(episodes: list[dict]) -> float:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.results", description=__doc__.split("\n")[0])
-    p.add_argument("--cache", default=str(ROOT / "runs" / "results"), help="folder of the cached runs")
-    p.add_argument("--seeds", type=int, default=3, help="PPO training seeds and evaluation seeds")
+    p.add_argument("--set", choices=("v0", "v1"), default="v0", help="which study: v0 (history) or v1")
+    p.add_argument("--cache", default=None, help="folder of the cached runs (default runs/results/, v1: runs/results/v1/)")
+    p.add_argument("--seeds", type=int, default=None, help="training seeds and evaluation seeds (default 3, v1: 5)")
     p.add_argument("--episodes", type=int, default=8, help="evaluation episodes per seed")
     p.add_argument("--timesteps", type=int, default=RESULTS_TIMESTEPS, help="PPO budget per run")
-    p.add_argument("--no-sweep", action="store_true", help="skip the tuning sweep")
+    p.add_argument("--no-sweep", action="store_true", help="skip the tuning sweep (v0)")
     p.add_argument("--report-only", action="store_true", help="only rewrite docs/BASELINES.md from the cache")
-    p.add_argument("--notes", default=str(NOTES), help="a markdown file appended to the report (the discussion)")
+    p.add_argument("--notes", default=str(NOTES), help="a markdown file appended to the report (the discussion, v0)")
+    from . import results_v1
+
+    results_v1.add_arguments(p)
     args = p.parse_args(argv)
-    cache = Path(args.cache)
+    if args.set == "v1":
+        args.cache = args.cache or str(ROOT / "runs" / "results" / "v1")
+        args.seeds = 5 if args.seeds is None else args.seeds
+        return results_v1.main(args)
+    from .report_v1 import V0_MARKER, split
+
+    cache = Path(args.cache or ROOT / "runs" / "results")
+    seeds = 3 if args.seeds is None else args.seeds
     if not args.report_only:
-        run_all(cache, args.seeds, args.episodes, args.timesteps, not args.no_sweep)
+        run_all(cache, seeds, args.episodes, args.timesteps, not args.no_sweep)
         if not args.no_sweep:
-            tuned_runs(cache, args.seeds, args.timesteps, args.episodes)
-    text = report(cache, args.seeds)
+            tuned_runs(cache, seeds, args.timesteps, args.episodes)
+    text = report(cache, seeds)
     if args.notes and Path(args.notes).exists():
         text += "\n" + Path(args.notes).read_text()
-    DOC.write_text(text)
+    v1 = split(DOC.read_text())[0] if DOC.exists() else ""
+    DOC.write_text(v1 + "\n" + V0_MARKER + "\n\n" + text if v1 else text)
     log(f"wrote {DOC}")
     return 0
 

@@ -9,36 +9,56 @@ import numpy as np
 
 from .env_factory import make_eval_env
 
+# The info key of the task score that time to target reads, first present wins: the
+# goal-conditioned share of the current target, the lock score, the polygon share; any
+# other drop env reports its score as reward_task.
+SCORE_KEYS = ("target_share", "lock_score", "polygon_share", "reward_task")
+
 
 @dataclass(frozen=True)
 class Episodes:
     """One batch of episodes: per member its return, length, mean task reward per step and
-    whether it ended in a blow-up."""
+    whether it ended in a blow-up. With ``trace``: ``trace`` holds per member and step
+    (n, T arrays, T the longest episode) the task score (NaN after the member's end), the
+    simulated time, whether the target switched at the start of that step and the target
+    in force (-1 where the env has no ``desired_lobes``); ``sums`` the sums over each
+    member's steps of the info arrays asked for that the env reports (e.g.
+    ``lobe_shares``: (n, K))."""
 
     returns: np.ndarray
     lengths: np.ndarray
     task_per_step: np.ndarray
     blew_up: np.ndarray
+    trace: dict | None = None
+    sums: dict | None = None
 
 
-def run_episodes(env_id: str, policy, n: int, seed: int, env_kwargs: dict | None = None,
-                 progress: bool = False) -> Episodes:
-    """Run ``n`` episodes of ``env_id`` at once, member i seeded ``seed + i``, the policy
-    acting on all; the steps after a member's episode ended are not counted."""
+def score_key(info: dict) -> str | None:
+    return next((k for k in SCORE_KEYS if k in info), None)
+
+
+def run_episodes(env_id: str, policy, n: int, seed, env_kwargs: dict | None = None,
+                 progress: bool = False, trace: bool = False, sum_keys: tuple[str, ...] = ()) -> Episodes:
+    """Run ``n`` episodes of ``env_id`` at once, member i seeded ``seed + i`` (or
+    ``seed[i]`` for a list of n seeds: several members on one episode), the policy acting
+    on all; the steps after a member's episode ended are not counted."""
     env = make_eval_env(env_id, n, env_kwargs or {})
     try:
-        obs, info = env.reset(seed=seed)
+        obs, info = env.reset(seed=seed if np.ndim(seed) == 0 else [int(s) for s in seed])
         policy.start(n, env)
         running = np.ones(n, bool)
         ret, length, task = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
         blew_up = np.zeros(n, bool)
+        rows = {"score": [], "time": [], "switched": [], "goal": []}
+        sums = {}
         bar = None
         if progress:
             from tqdm import tqdm
 
             # episodes run at most the env's time limit: the bar's total (none without a limit)
             limit = getattr(env.unwrapped, "max_episode_steps", None) or getattr(env.spec, "max_episode_steps", None)
-            bar = tqdm(total=limit, desc=f"{policy.name}, {n} episodes from seed {seed}", unit="step", leave=False,
+            origin = seed if np.ndim(seed) == 0 else f"{min(seed)}..{max(seed)}"
+            bar = tqdm(total=limit, desc=f"{policy.name}, {n} episodes from seed {origin}", unit="step", leave=False,
                        file=sys.stderr)
         while running.any():
             actions = np.asarray(policy.act(obs, info), dtype=np.float32)
@@ -47,6 +67,17 @@ def run_episodes(env_id: str, policy, n: int, seed: int, env_kwargs: dict | None
             length += running
             if "reward_task" in info:
                 task += np.where(running, info["reward_task"], 0.0)
+            if trace:
+                key = score_key(info)
+                nan = np.full(n, np.nan)
+                rows["score"].append(np.where(running, info[key], np.nan) if key else nan)
+                rows["time"].append(np.asarray(info["time"], float) if "time" in info else nan)
+                rows["switched"].append(running & np.asarray(info.get("target_switched", np.zeros(n, bool)), bool))
+                rows["goal"].append(np.where(running, np.asarray(info["desired_lobes"]), -1)
+                                    if "desired_lobes" in info else np.full(n, -1))
+            for k in (k for k in sum_keys if k in info):
+                v = np.asarray(info[k], float)
+                sums[k] = sums.get(k, 0.0) + np.where(running.reshape((n,) + (1,) * (v.ndim - 1)), v, 0.0)
             blew_up |= running & terminated
             running &= ~(terminated | truncated)
             if bar is not None:
@@ -55,4 +86,5 @@ def run_episodes(env_id: str, policy, n: int, seed: int, env_kwargs: dict | None
             bar.close()
     finally:
         env.close()
-    return Episodes(ret, length, task / np.maximum(length, 1), blew_up)
+    traced = {k: np.stack(v, axis=1) for k, v in rows.items()} if trace else None
+    return Episodes(ret, length, task / np.maximum(length, 1), blew_up, traced, sums or None)

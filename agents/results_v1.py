@@ -1,0 +1,440 @@
+"""The v1 study behind docs/BASELINES.md: baselines, learners, statistics, one JSON per id.
+
+    python -m agents.results --set v1                  # run what is missing, then the report
+    python -m agents.results --set v1 --report-only    # rebuild the report from docs/data/baselines/
+    python -m agents.results --set v1 --estimate       # measure steps/s, print the plan's wall time
+
+For each id: the baselines (random; the best constant of a grid over the action box, all
+cells in one vector env, chosen on training episodes; on a goal-conditioned id the
+per-target oracle constant too; an open-loop schedule optimised by CMA-ES on training
+episodes, started from the best of those), then ``--seeds`` training runs of train.py per
+learner (PPO, RecurrentPPO), and every policy scored by agents.evaluate on the same test
+episodes (member e of seed s seeded 1 000 000 + 1000 s + e) with its times to target.
+
+Work is cached under ``--cache`` (default runs/results/v1/): a baseline's result is a JSON,
+a training run a train.py folder; a rerun skips what is finished and resumes a training
+that was killed. ``--jobs`` runs that many tasks (each a subprocess, its output in
+``<cache>/logs/``) at once. Everything the report shows is then written to
+``docs/data/baselines/<id>.json`` (per-episode returns, per-segment times to target,
+training times, binned learning curves, the command), from which ``--report-only``
+rebuilds the report without the cache.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "docs" / "data" / "baselines"
+IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
+LEARNERS = ("ppo", "recurrent-ppo")
+OPEN_LOOP = ("best-constant", "oracle-constant", "open-loop-cma")  # what a learner must beat without feedback
+CURVE_BINS = 20
+
+
+@dataclass
+class Plan:
+    """The study's knobs (the command line's), recorded in every JSON."""
+
+    ids: tuple[str, ...] = IDS
+    seeds: int = 5
+    episodes: int = 8
+    timesteps: int = 40960
+    jobs: int = 2
+    learners: tuple[str, ...] = LEARNERS
+    grid: tuple[int, int] = (7, 10)
+    grid_episodes: int = 2
+    segments: int = 8
+    cma_popsize: int = 8
+    cma_episodes: int = 2
+    cma_generations: int = 8
+    env_kwargs: dict = field(default_factory=dict)
+    cache: str = "runs/results/v1"  # relative paths are from the checkout's root
+
+    def argv(self) -> list[str]:
+        """The command-line arguments that give this plan."""
+        return ["--set", "v1", "--ids", *self.ids, "--seeds", str(self.seeds), "--episodes", str(self.episodes),
+                "--timesteps", str(self.timesteps), "--jobs", str(self.jobs), "--learners", *self.learners,
+                "--grid", f"{self.grid[0]}x{self.grid[1]}", "--grid-episodes", str(self.grid_episodes),
+                "--segments", str(self.segments), "--cma-popsize", str(self.cma_popsize),
+                "--cma-episodes", str(self.cma_episodes), "--cma-generations", str(self.cma_generations),
+                "--env-kwargs", json.dumps(self.env_kwargs), "--cache", self.cache]
+
+    @property
+    def folder(self) -> Path:
+        return ROOT / self.cache  # an absolute cache stays as it is
+
+    def command(self) -> str:
+        return "python -m agents.results " + " ".join(shlex.quote(a) for a in self.argv())
+
+
+def log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def short(env_id: str) -> str:
+    return env_id.split("/")[-1]
+
+
+def cached(path: Path, compute):
+    """The JSON at ``path``, computed (and timed: ``seconds``) when missing."""
+    if path.exists():
+        return json.loads(path.read_text())
+    t0 = time.perf_counter()
+    value = compute()
+    value["seconds"] = time.perf_counter() - t0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(value, indent=1))
+    tmp.replace(path)
+    return value
+
+
+# -- the baselines of one id ------------------------------------------------------------
+def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
+    """Grid, constants, oracle, CMA-ES schedule and random, each scored on the test episodes."""
+    import numpy as np
+
+    from . import baselines as B
+    from .evaluate import evaluate
+    from .openloop import optimise
+
+    d = plan.folder / short(env_id)
+    kw = plan.env_kwargs
+    test = lambda pol: evaluate(env_id, [pol] * plan.seeds, plan.episodes, kw, progress,  # noqa: E731
+                                time_to_target=True)
+    log(f"{env_id}: grid of constant forcings on training episodes")
+
+    def grid():
+        g = B.grid_evaluate(env_id, kw, *plan.grid, episodes=plan.grid_episodes, progress=progress)
+        return {"actions": g.actions.tolist(), "forcing": g.forcing.tolist(), "a": g.a.tolist(), "f": g.f.tolist(),
+                "returns": g.returns.tolist(), "goals_seen": list(g.goals_seen),
+                "goal_scores": {str(k): v.tolist() for k, v in g.goal_scores.items()}}
+
+    g = cached(d / "grid.json", grid)
+    mean = np.mean(g["returns"], axis=1)
+    best = int(np.argmax(mean))
+    constant = B.SchedulePolicy.constant(g["actions"][best], "best-constant", tuple(g["forcing"][best]))
+    log(f"{env_id}: best constant a′ = {g['forcing'][best][0]:.2f}, f′ = {g['forcing'][best][1]:.2f}")
+    cached(d / "eval-best-constant.json", lambda: {**test(constant), "training_return": float(mean[best])})
+    start = constant
+    if g["goals_seen"]:
+        choice = {int(k): int(np.argmax(g["goal_scores"][str(k)])) for k in g["goals_seen"]}
+        oracle = B.SchedulePolicy.per_goal({k: tuple(g["actions"][c]) for k, c in choice.items()})
+        log(f"{env_id}: the oracle constant of each target " + ", ".join(
+            f"{k}: a′ = {g['forcing'][c][0]:.2f}, f′ = {g['forcing'][c][1]:.2f}" for k, c in choice.items()))
+        cached(d / "eval-oracle-constant.json",
+               lambda: {**test(oracle), "per_goal": {str(k): g["forcing"][c] for k, c in choice.items()}})
+        start = oracle
+    log(f"{env_id}: CMA-ES over {plan.segments}-segment schedules")
+
+    def cma():
+        r = optimise(env_id, start, plan.segments, kw, plan.cma_popsize, plan.cma_episodes, plan.cma_generations,
+                     progress=progress)
+        return {"table": r.policy.table[0].tolist(), "goals": list(r.policy.goals),
+                "segment_steps": r.policy.segment_steps, "best_return": r.best_return,
+                "start": start.name, "start_return": r.start_return, "history": r.history,
+                "episodes_simulated": r.evaluations}
+
+    c = cached(d / "cma.json", cma)
+    schedule = B.SchedulePolicy(np.asarray(c["table"])[None], tuple(c["goals"]), c["segment_steps"], "open-loop-cma")
+    cached(d / "eval-open-loop-cma.json", lambda: {**test(schedule), "training_return": c["best_return"]})
+    log(f"{env_id}: random")
+    cached(d / "eval-random.json", lambda: test(B.RandomPolicy()))
+
+
+# -- the learners -----------------------------------------------------------------------
+def train_supports_algo() -> bool:
+    import dataclasses
+
+    sys.path.insert(0, str(ROOT))
+    import train
+
+    return any(f.name == "algo" for f in dataclasses.fields(train.Args))
+
+
+def run_dir(plan: Plan, env_id: str, algo: str, seed: int) -> Path:
+    return plan.folder / short(env_id) / f"{algo}-s{seed}"
+
+
+def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | None:
+    """The train.py command of a run (a resume where it started), None when it finished."""
+    d = run_dir(plan, env_id, algo, seed)
+    if (d / "train.json").exists():
+        return None
+    cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress"]
+    if (d / "config.yaml").exists():
+        return cmd + ["--resume", str(d), "--timesteps", str(plan.timesteps)]
+    cmd += ["--env", env_id, "--seed", str(seed), "--out", str(d), "--timesteps", str(plan.timesteps),
+            "--eval-episodes", "1"]
+    if plan.env_kwargs:
+        cmd += ["--env-kwargs", json.dumps(plan.env_kwargs)]
+    if algo != "ppo":
+        cmd += ["--algo", algo]
+    return cmd
+
+
+def evaluate_learner(plan: Plan, env_id: str, algo: str, progress: bool = True) -> None:
+    from .evaluate import evaluate
+    from .ppo import load_policy
+
+    dirs = [run_dir(plan, env_id, algo, s) for s in range(plan.seeds)]
+    models = [x / "best" if (x / "best" / "model.zip").exists() else x for x in dirs]
+
+    def run():
+        r = evaluate(env_id, [load_policy(m) for m in models], plan.episodes, plan.env_kwargs, progress,
+                     time_to_target=True)
+        r["policy"], r["models"] = algo, [str(m.relative_to(plan.folder)) for m in models]
+        return r
+
+    cached(plan.folder / short(env_id) / f"eval-{algo}.json", run)
+
+
+# -- the task runner --------------------------------------------------------------------
+@dataclass
+class Task:
+    name: str
+    command: list[str]
+    after: tuple[str, ...] = ()
+
+
+def tasks(plan: Plan) -> list[Task]:
+    """Every unit of work of the plan: a subprocess each, with what it waits for."""
+    me = [sys.executable, "-m", "agents.results", *plan.argv()]
+    out = [Task(f"baselines {short(i)}", me + ["--task", f"baselines:{i}"]) for i in plan.ids]
+    learners = [a for a in plan.learners if a == "ppo" or train_supports_algo()]
+    for a in set(plan.learners) - set(learners):
+        log(f"train.py has no --algo: {a} is left out")
+    for i in plan.ids:
+        for a in learners:
+            names = []
+            for s in range(plan.seeds):
+                cmd = train_command(plan, i, a, s)
+                if cmd is not None:
+                    out.append(Task(f"train {short(i)} {a} s{s}", cmd))
+                    names.append(out[-1].name)
+            out.append(Task(f"evaluate {short(i)} {a}", me + ["--task", f"learner:{i}:{a}"], tuple(names)))
+    return out
+
+
+def run_tasks(todo: list[Task], jobs: int, logs: Path) -> list[str]:
+    """Run the tasks, ``jobs`` at a time, each when what it waits for is done; the names
+    of those that failed (and of those that waited on them)."""
+    from tqdm import tqdm
+
+    logs.mkdir(parents=True, exist_ok=True)
+    done, failed, started = set(), set(), set()
+    lock = threading.Condition()
+    bar = tqdm(total=len(todo), desc="v1 study", unit="task", file=sys.stderr)
+
+    def worker():
+        while True:
+            with lock:
+                while True:
+                    pending = [t for t in todo if t.name not in started]
+                    if not pending:
+                        return
+                    for t in pending:
+                        if set(t.after) & failed:
+                            started.add(t.name)
+                            failed.add(t.name)
+                            bar.update()
+                    ready = [t for t in pending if t.name not in started and set(t.after) <= done]
+                    if ready:
+                        task = ready[0]
+                        started.add(task.name)
+                        break
+                    lock.wait()
+            bar.set_postfix_str(task.name, refresh=True)
+            path = logs / (task.name.replace(" ", "_").replace(":", "_") + ".log")
+            with open(path, "w") as fh:
+                rc = subprocess.run(task.command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode
+            with lock:
+                (done if rc == 0 else failed).add(task.name)
+                if rc != 0:
+                    log(f"{task.name} failed (exit {rc}); its output: {path}")
+                bar.update()
+                lock.notify_all()
+
+    threads = [threading.Thread(target=worker) for _ in range(max(1, jobs))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    bar.close()
+    return sorted(failed)
+
+
+# -- the data of one id -----------------------------------------------------------------
+def collect(plan: Plan, env_id: str) -> dict:
+    """Everything the report of ``env_id`` shows, from the cache, as one JSON-able dict."""
+    from .ppo import read_episodes
+
+    d = plan.folder / short(env_id)
+    policies = {}
+    for name in ("random", "best-constant", "oracle-constant", "open-loop-cma", *plan.learners):
+        p = d / f"eval-{name}.json"
+        if p.exists():
+            r = json.loads(p.read_text())
+            policies[name] = {k: r[k] for k in ("returns", "segments", "seconds", "forcing", "per_goal",
+                                                "training_return", "models", "blow_ups") if k in r}
+    training, curves = {}, {}
+    for algo in plan.learners:
+        runs = [run_dir(plan, env_id, algo, s) for s in range(plan.seeds)]
+        runs = [r for r in runs if (r / "train.json").exists()]
+        training[algo] = [{k: json.loads((r / "train.json").read_text()).get(k)
+                           for k in ("seed", "timesteps", "wall_s", "env_steps_per_s", "device")} for r in runs]
+        if runs:
+            curves[algo] = binned_curves([read_episodes(r / "episodes.csv") for r in runs])
+    extra = {n: json.loads((d / f"{n}.json").read_text()) for n in ("grid", "cma") if (d / f"{n}.json").exists()}
+    return {"env": env_id, "command": plan.command(), "plan": asdict(plan),
+            "test_seeds": "member e of seed s: 1000000 + 1000 s + e", "policies": policies,
+            "training": training, "curves": curves,
+            "grid": {k: extra["grid"][k] for k in ("a", "f", "returns", "goals_seen", "seconds")} if "grid" in extra
+            else None,
+            "cma": {k: v for k, v in extra["cma"].items() if k != "table"} if "cma" in extra else None,
+            "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+
+
+def binned_curves(runs: list[list[dict]], bins: int = CURVE_BINS) -> dict:
+    """Each run's mean training return in ``bins`` equal bins of env steps (None: no episode)."""
+    from .curves import binned
+    import numpy as np
+
+    t_max = max((e["timesteps"] for run in runs for e in run), default=1)
+    edges = np.linspace(0, t_max, bins + 1)
+    return {"edges": edges.tolist(),
+            "returns": [[None if not np.isfinite(v) else float(v) for v in binned(run, edges)] for run in runs]}
+
+
+# -- the plan's cost --------------------------------------------------------------------
+def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 2) -> dict:
+    """Wall time of the plan on this machine: env steps/s measured now at the batch sizes
+    the plan uses, and each learner's training steps/s (env and updates) from a train.py
+    run of ``probe_rollouts`` rollouts."""
+    import tempfile
+
+    import numpy as np  # noqa: F401
+
+    from . import baselines as B
+    from .rollouts import run_episodes
+
+    out = {}
+    learners = [a for a in plan.learners if a == "ppo" or train_supports_algo()]
+    for env_id in plan.ids:
+        T = B.episode_steps(env_id, plan.env_kwargs)
+        n_grid = plan.grid[0] * plan.grid[1] * plan.grid_episodes
+        rate = {}
+        for n in sorted({16, plan.cma_popsize * plan.cma_episodes, n_grid}):
+            kw = {**plan.env_kwargs, "max_episode_steps": probe_steps}
+            run_episodes(env_id, B.RandomPolicy(), n, 0, kw)  # compiles, warms up
+            t0 = time.perf_counter()
+            run_episodes(env_id, B.RandomPolicy(), n, 0, kw)
+            rate[n] = n * probe_steps / (time.perf_counter() - t0)
+        n_cma = plan.cma_popsize * plan.cma_episodes
+        grid = n_grid * T / rate[n_grid]
+        cma = (plan.cma_episodes + plan.cma_generations * n_cma) * T / rate[n_cma]
+        goal = "DropShape" in env_id
+        evals = (3 + goal + len(learners)) * plan.seeds * plan.episodes * T / rate[16]
+        train_rate = {}
+        for algo in learners:
+            with tempfile.TemporaryDirectory() as tmp:
+                cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress", "--env", env_id, "--out", tmp + "/r",
+                       "--timesteps", str(probe_rollouts * 2048), "--eval-episodes", "1"]
+                cmd += ["--env-kwargs", json.dumps(plan.env_kwargs)] if plan.env_kwargs else []
+                cmd += ["--algo", algo] if algo != "ppo" else []
+                subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+                train_rate[algo] = json.loads(Path(tmp, "r", "train.json").read_text())["env_steps_per_s"]
+        train = sum(plan.seeds * plan.timesteps / train_rate[a] for a in learners)
+        out[env_id] = {"steps_per_episode": T, "member_steps_per_s": {str(k): v for k, v in rate.items()},
+                       "train_steps_per_s": train_rate, "grid_s": grid, "cma_s": cma, "eval_s": evals,
+                       "train_s": train}
+    return out
+
+
+# -- the command ------------------------------------------------------------------------
+def plan_from_args(args) -> Plan:
+    from .env_factory import UserError, parse_env_kwargs
+
+    try:
+        na, nf = (int(v) for v in args.grid.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--grid {args.grid!r}: write NAxNF, e.g. 7x10") from None
+    for name in ("seeds", "episodes", "timesteps", "jobs", "grid_episodes", "segments", "cma_popsize",
+                 "cma_episodes"):
+        if getattr(args, name) < 1:
+            raise UserError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
+    unknown = set(args.learners) - set(LEARNERS)
+    if unknown:
+        raise UserError(f"--learners {sorted(unknown)}: choose from {LEARNERS}")
+    return Plan(tuple(args.ids), args.seeds, args.episodes, args.timesteps, args.jobs, tuple(args.learners),
+                (na, nf), args.grid_episodes, args.segments, args.cma_popsize, args.cma_episodes,
+                args.cma_generations, parse_env_kwargs(args.env_kwargs), _relative(Path(args.cache)))
+
+
+def _relative(path: Path) -> str:
+    """The cache as the command should name it: relative to the checkout when inside it."""
+    path = path.resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    plan = Plan()
+    p.add_argument("--ids", nargs="+", default=list(IDS), help="env ids of the v1 study")
+    p.add_argument("--learners", nargs="+", default=list(LEARNERS), help="ppo and/or recurrent-ppo")
+    p.add_argument("--jobs", type=int, default=plan.jobs, help="tasks (processes) at once")
+    p.add_argument("--grid", default="x".join(map(str, plan.grid)), help="NAxNF constant forcings")
+    p.add_argument("--grid-episodes", type=int, default=plan.grid_episodes, help="training episodes per grid cell")
+    p.add_argument("--segments", type=int, default=plan.segments, help="segments of an open-loop schedule")
+    p.add_argument("--cma-popsize", type=int, default=plan.cma_popsize, help="CMA-ES population")
+    p.add_argument("--cma-episodes", type=int, default=plan.cma_episodes, help="training episodes per candidate")
+    p.add_argument("--cma-generations", type=int, default=plan.cma_generations, help="CMA-ES generations")
+    p.add_argument("--env-kwargs", default="", help="env keyword arguments for every id (JSON or key=value)")
+    p.add_argument("--task", default=None, help=argparse.SUPPRESS)  # one unit of work, run by the study itself
+    p.add_argument("--estimate", action="store_true", help="measure steps/s and print the plan's wall time")
+    p.add_argument("--data", default=str(DATA), help="folder of the per-id JSONs")
+    p.add_argument("--doc", default=str(ROOT / "docs" / "BASELINES.md"),
+                   help="the report (its figures go to figures/ beside it)")
+
+
+def main(args) -> int:
+    from .env_factory import UserError
+    from . import report_v1
+
+    try:
+        plan = plan_from_args(args)
+    except UserError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    data = Path(args.data)
+    if args.task:
+        kind, _, rest = args.task.partition(":")
+        if kind == "baselines":
+            baselines(plan, rest)
+        else:
+            env_id, _, algo = rest.rpartition(":")
+            evaluate_learner(plan, env_id, algo)
+        return 0
+    if args.estimate:
+        est = estimate(plan)
+        print(json.dumps(est, indent=1))
+        print(report_v1.estimate_text(plan, est))
+        return 0
+    if not args.report_only:
+        failed = run_tasks(tasks(plan), plan.jobs, plan.folder / "logs")
+        data.mkdir(parents=True, exist_ok=True)
+        for env_id in plan.ids:
+            (data / f"{short(env_id)}.json").write_text(json.dumps(collect(plan, env_id), indent=1))
+        if failed:
+            log(f"failed: {', '.join(failed)} (rerun the same command to retry them)")
+    doc = Path(args.doc)
+    report_v1.write(data, plan.ids, doc, doc.parent / "figures")
+    log(f"wrote {doc}")
+    return 1 if not args.report_only and failed else 0
