@@ -56,3 +56,120 @@ def test_quick_report_is_marked_and_every_section_renders():
         assert heading in text
     assert "differs from the base reading only in how the paper's f′ is mapped" in text
     assert text.count("![") == 13  # the map and twelve figures
+
+
+# -- docs/BASELINES.md's v1 part (agents/report_v1.py, agents/results_v1.py) -------------
+def _v1_data(env_id="drop_env/DropShape-v1"):
+    import json
+
+    from agents import results_v1 as V
+
+    rng = np.random.default_rng(0)
+    plan = V.Plan(ids=(env_id,), seeds=2, episodes=4)
+    seg = lambda t: [[{"episode": e, "step": 0, "goal": 3, "time": t, "available": 500.0} for e in range(4)]] * 2  # noqa: E731
+    policies = {
+        "random": {"returns": rng.normal(5, 1, (2, 4)).tolist(), "segments": seg(None)},
+        "best-constant": {"returns": rng.normal(50, 1, (2, 4)).tolist(), "segments": seg(80.0),
+                          "forcing": {"a": 4.0, "f": 0.8}, "training_return": 49.0},
+        "oracle-constant": {"returns": rng.normal(60, 1, (2, 4)).tolist(), "segments": seg(40.0),
+                            "per_goal": {"3": [4.0, 0.8], "4": [5.0, 0.7]}},
+        "open-loop-cma": {"returns": rng.normal(61, 1, (2, 4)).tolist(), "segments": seg(40.0)},
+        "ppo": {"returns": rng.normal(70, 1, (2, 4)).tolist(), "segments": seg(20.0)},
+        "recurrent-ppo": {"returns": rng.normal(61, 1, (2, 4)).tolist(), "segments": seg(40.0)},
+    }
+    train = [{"seed": s, "timesteps": 4096, "wall_s": 100.0 + s, "env_steps_per_s": 40.0, "device": "cpu"}
+             for s in range(2)]
+    curve = {"edges": [0.0, 2048.0, 4096.0], "returns": [[10.0, 20.0], [12.0, None]]}
+    data = {"env": env_id, "command": plan.command(), "plan": json.loads(json.dumps(V.asdict(plan))),
+            "policies": policies, "training": {"ppo": train, "recurrent-ppo": train},
+            "curves": {"ppo": curve, "recurrent-ppo": curve}, "written": "2026-12-15 09:00 UTC",
+            "grid": {"a": [0.0, 6.0], "f": [0.55, 1.0], "returns": [[1.0, 2.0]] * 4, "goals_seen": [3, 4],
+                     "seconds": 30.0},
+            "cma": {"segment_steps": 17, "start": "oracle-constant", "start_return": 59.0, "best_return": 62.0,
+                    "history": [{"best": 62.0, "mean": 55.0, "sigma": 0.2}] * 3, "episodes_simulated": 50,
+                    "seconds": 300.0}}
+    return data
+
+
+def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
+    import json
+
+    from agents import report_v1
+
+    data = _v1_data()
+    (tmp_path / "DropShape-v1.json").write_text(json.dumps(data))
+    text = report_v1.render(tmp_path, ["drop_env/DropShape-v1", "drop_env/DropLocking-v1"], tmp_path / "fig")
+    assert "{" not in text.replace(data["command"], "") and "<!--" not in text
+    for piece in ("## drop_env/DropShape-v1", "P(improvement) over open-loop schedule (CMA-ES)",
+                  "| PPO | 70.", "| open-loop schedule (CMA-ES) |", "(the reference)",
+                  "median / median of the oracle constant (per target)",
+                  "| PPO | 8 | 20.0 [20.0, 20.0] | 20.0 [20.0, 20.0] | 0.00 [0.00, 0.00] | 0.50 |",
+                  "| random | 8 | not reached | not reached | 1.00 [1.00, 1.00] | — |",
+                  "3 lobes: a′ = 4.00, f′ = 0.80", "for 3 generations from the oracle constant (per target)",
+                  "| PPO | 2 | 4096 | 100–101 (mean 100) | 40–40 | cpu |",
+                  "![learning curves](figures/baselines_v1_DropShape-v1.png)",
+                  "**Verdict:** PPO beats the best open-loop baseline, the open-loop schedule (CMA-ES)",
+                  "**Verdict:** RecurrentPPO does not differ from the best open-loop baseline"):
+        assert piece in text, piece
+    assert (tmp_path / "fig" / "baselines_v1_DropShape-v1.png").stat().st_size > 10_000
+    assert "DropLocking-v1" not in text  # no data: no section
+
+
+def test_v1_part_and_v0_history_are_rewritten_separately(tmp_path):
+    import json
+
+    from agents import report_v1
+
+    doc = tmp_path / "BASELINES.md"
+    doc.write_text("# v0 study\n\nold numbers\n")
+    (tmp_path / "DropShape-v1.json").write_text(json.dumps(_v1_data()))
+    report_v1.write(tmp_path, ["drop_env/DropShape-v1"], doc, tmp_path / "fig")
+    first = doc.read_text()
+    v1, v0 = report_v1.split(first)
+    assert v1.startswith("# Baselines and learners on the v1 environments") and v0 == "# v0 study\n\nold numbers\n"
+    report_v1.write(tmp_path, ["drop_env/DropShape-v1"], doc, tmp_path / "fig")
+    assert doc.read_text() == first  # the history is kept once, not nested
+
+
+def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
+    import argparse
+
+    from agents import results_v1 as V
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--set")
+    p.add_argument("--seeds", type=int)
+    p.add_argument("--episodes", type=int)
+    p.add_argument("--timesteps", type=int)
+    p.add_argument("--cache")
+    V.add_arguments(p)
+    plan = V.Plan(ids=("drop_env/DropPolygon-v0",), seeds=2, episodes=3, timesteps=999, learners=("ppo",),
+                  grid=(3, 4), env_kwargs={"max_episode_steps": 10}, cache=str(tmp_path))
+    assert V.plan_from_args(p.parse_args(plan.argv())) == plan
+    env = plan.ids[0]
+    cmd = V.train_command(plan, env, "ppo", 1)
+    assert cmd[cmd.index("--seed") + 1] == "1" and cmd[cmd.index("--timesteps") + 1] == "999"
+    run = V.run_dir(plan, env, "ppo", 1)
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text("{}")
+    assert V.train_command(plan, env, "ppo", 1)[-4:] == ["--resume", str(run), "--timesteps", "999"]
+    (run / "train.json").write_text("{}")
+    assert V.train_command(plan, env, "ppo", 1) is None  # finished: skipped
+    names = [(t.name, t.after) for t in V.tasks(plan)]
+    assert names == [("baselines DropPolygon-v0", ()), ("train DropPolygon-v0 ppo s0", ()),
+                     ("evaluate DropPolygon-v0 ppo", ("train DropPolygon-v0 ppo s0",))]
+
+
+def test_task_runner_waits_for_what_a_task_needs_and_reports_failures(tmp_path):
+    import sys
+
+    from agents.results_v1 import Task, run_tasks
+
+    mark = tmp_path / "order"
+    py = lambda code: [sys.executable, "-c", code]  # noqa: E731
+    todo = [Task("b", py(f"open({str(mark)!r}, 'a').write('b')"), ("a",)),
+            Task("a", py(f"import time; time.sleep(0.3); open({str(mark)!r}, 'a').write('a')")),
+            Task("bad", py("raise SystemExit(3)")), Task("after-bad", py("pass"), ("bad",))]
+    failed = run_tasks(todo, 2, tmp_path / "logs")
+    assert mark.read_text() == "ab" and failed == ["after-bad", "bad"]
+    assert (tmp_path / "logs" / "bad.log").exists()

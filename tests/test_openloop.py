@@ -1,0 +1,89 @@
+"""Goal-conditioned baselines on a tiny fake env with DropShape-v1's info keys
+(tests/fake_shape.py): the current target from obs and info, schedules indexed by the time
+since a switch, the grid's per-target oracle, CMA-ES, and time to target end to end."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents import baselines as B
+from agents.evaluate import evaluate
+from agents.goals import decode_goal, goal_of
+from agents.openloop import optimise
+from agents import time_to_target as ttt
+from fake_shape import GOALS, SPOT, SWITCH_AT, register_fake
+
+FAKE = register_fake()
+SHORT = {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}
+
+
+def test_goal_of_reads_info_then_the_observation():
+    obs = {"desired_goal": np.array([[3.0], [2.0]])}
+    assert goal_of(obs, {}, 2).tolist() == [3, 2]  # after a reset: the observation
+    info = {"desired_lobes": np.array([4, 5]), "_desired_lobes": np.array([True, False])}
+    assert goal_of(obs, info, 2).tolist() == [4, 2]  # member 1 was just reset
+    assert goal_of(np.zeros((2, 3)), {}, 2).tolist() == [-1, -1]  # no goal
+    assert decode_goal(np.array([[0, 0, 1, 0], [1, 0, 0, 0]])).tolist() == [3, 1]  # one-hot
+
+
+def test_schedule_is_indexed_by_the_time_since_the_switch():
+    table = np.zeros((1, 2, 3, 2), np.float32)
+    table[0, 0, :, 0] = [0.1, 0.2, 0.3]  # target 2
+    table[0, 1, :, 0] = [-0.1, -0.2, -0.3]  # target 3
+    p = B.SchedulePolicy(table, goals=(2, 3), segment_steps=2)
+    p.start(1)
+    obs = {"desired_goal": np.array([[2.0]])}
+    seen = [p.act(obs, {})[0, 0]]
+    for step in range(1, 8):
+        goal = 2 if step < 4 else 3
+        info = {"desired_lobes": np.array([goal]), "target_switched": np.array([step == 4])}
+        seen.append(p.act({"desired_goal": np.array([[goal]])}, info)[0, 0])
+    # target 2 from the reset in segments of 2 steps; the switch at the start of step 4
+    # shows in step 4's info, so step 5 is one step into target 3's schedule
+    assert np.round(np.asarray(seen, float), 3).tolist() == [0.1, 0.1, 0.2, 0.2, -0.1, -0.2, -0.2, -0.3]
+    with pytest.raises(ValueError, match="must be \\(candidates, max\\(1, len\\(goals\\)\\)=2"):
+        B.SchedulePolicy(np.zeros((1, 1, 3, 2)), goals=(2, 3))
+    with pytest.raises(ValueError, match="outside \\[-1, 1\\]"):
+        B.SchedulePolicy.constant((2.0, 0.0))
+
+
+def test_grid_finds_each_targets_constant_and_the_oracle_reaches_it():
+    g = B.grid_evaluate(FAKE, na=5, nf=5, episodes=2)
+    assert g.goals_seen == GOALS
+    for k in GOALS:
+        assert g.actions[g.best_for(k)].tolist() == SPOT[k].tolist()
+    assert g.forcing[g.best_for(2)].tolist() == [4.5, 0.6625]  # the env's own mapping
+    oracle = B.SchedulePolicy.per_goal({k: tuple(g.actions[g.best_for(k)]) for k in GOALS})
+    r = evaluate(FAKE, [oracle] * 2, 3, time_to_target=True)
+    segs = r["segments"][0]
+    assert [s["step"] for s in segs] == [0, SWITCH_AT] * 3
+    # 2 steps of 0.5 from the reset; after a switch one more (the switch shows a step late)
+    assert [s["time"] for s in segs] == [1.0, 1.5] * 3
+    s = ttt.summarize(r["segments"])
+    assert (s["median"]["value"], s["p90"]["value"], s["never"]["value"]) == (1.0, 1.5, 0.0)
+    single = B.SchedulePolicy.constant(g.actions[g.best()])
+    never = ttt.summarize(evaluate(FAKE, [single] * 2, 3, time_to_target=True)["segments"])
+    assert never["never"]["value"] == 0.5  # one constant serves only one of the two targets
+
+
+def test_cma_keeps_the_start_when_it_is_optimal_and_improves_a_poor_one():
+    oracle = B.SchedulePolicy.per_goal({k: tuple(SPOT[k]) for k in GOALS})
+    r = optimise(FAKE, oracle, segments=4, popsize=4, episodes=2, generations=2)
+    assert r.best_return == r.start_return
+    assert r.policy.table.shape == (1, 2, 4, 2) and r.policy.segment_steps == 3
+    assert r.evaluations == 2 * (1 + 4 * 2)
+    poor = B.SchedulePolicy.per_goal({2: (0.0, 0.0), 3: (0.0, 0.0)})
+    r = optimise(FAKE, poor, segments=2, popsize=8, episodes=1, generations=6, sigma0=0.5, seed=3)
+    assert r.start_return < 0.1 < r.best_return
+    assert len(r.history) == 6 and all(h["sigma"] > 0 for h in r.history)
+
+
+def test_schedule_and_constant_baselines_score_on_a_drop_env():
+    poly = "drop_env/DropPolygon-v0"
+    g = B.grid_evaluate(poly, SHORT, na=2, nf=2, episodes=1)
+    assert g.goals_seen == () and sorted(g.goal_scores) == list(range(1, 13))  # lobe counts of the outer ring
+    start = B.SchedulePolicy.constant(g.actions[g.best()])
+    r = optimise(poly, start, segments=8, env_kwargs=SHORT, popsize=2, episodes=1, generations=1)
+    assert r.policy.segment_steps == 2 and r.best_return >= r.start_return
+    out = evaluate(poly, [r.policy], 2, SHORT, time_to_target=True)
+    assert len(out["segments"][0]) == 2  # one segment per episode: from the reset
