@@ -35,5 +35,6 @@ def test_v1_study_runs_caches_and_rebuilds_its_report(tmp_path):
     # a rerun trains nothing; --report-only rebuilds the same document from the JSON
     rerun = subprocess.run(args, cwd=ROOT, check=True, capture_output=True, text=True)
     assert "train DropPolygon" not in rerun.stderr
+    doc = (tmp_path / "docs" / "BASELINES.md").read_text()  # the same but for the minute it was written
     subprocess.run(args + ["--report-only"], cwd=ROOT, check=True, capture_output=True)
     assert (tmp_path / "docs" / "BASELINES.md").read_text() == doc
