@@ -202,11 +202,10 @@ class SchedulePolicy:
     set (the reset or the last switch): ``table[c, g, k]`` is the action of candidate c for
     the target ``goals[g]`` during steps k·``segment_steps`` .. (k+1)·``segment_steps`` − 1
     since the switch (the last segment held to the end). It knows only the current target
-    (:func:`agents.goals.goal_of`); with ``goals=()`` (an env without targets) there is one
-    schedule, from the reset. Member i follows candidate ``which[i]`` (default all 0).
-
-    A target switched at the start of step k shows in that step's info, so the new
-    schedule starts at step k + 1, one step into its time since the switch."""
+    (:func:`agents.goals.goal_of`: the observation announces the next step's target, so a
+    new target's schedule starts on the step its target starts); with ``goals=()`` (an env
+    without targets) there is one schedule, from the reset. Member i follows candidate
+    ``which[i]`` (default all 0)."""
 
     table: np.ndarray
     goals: tuple[int, ...] = ()
@@ -243,8 +242,11 @@ class SchedulePolicy:
         self._which = np.zeros(n, np.int64) if self.which is None else np.asarray(self.which, np.int64)
         if self._which.shape != (n,) or self._which.max() >= len(self.table):
             raise ValueError(f"which must give one of {len(self.table)} candidates to each of the {n} members")
+        from .goals import env_goals
+
         self._goal = None
         self._since = np.zeros(n, np.int64)
+        self._labels = env_goals(env) if env is not None else None
 
     def _slot(self, goal: np.ndarray) -> np.ndarray:
         if not self.goals:
@@ -254,14 +256,13 @@ class SchedulePolicy:
         return np.argmin(np.abs(goal[:, None] - known[None, :]), axis=1)
 
     def act(self, obs, info) -> np.ndarray:
-        from .goals import goal_of, switched
+        from .goals import goal_of
 
-        goal = goal_of(obs, info, self._n)
+        goal = goal_of(obs, info, self._n, self._labels)
         if self._goal is None:  # the first step after the reset
             self._since[:] = 0
-        else:
-            new = switched(info, self._n) | (goal != self._goal)
-            self._since = np.where(new, 1, self._since + 1)
+        else:  # a target never switches to itself
+            self._since = np.where(goal != self._goal, 0, self._since + 1)
         self._goal = goal
         k = np.minimum(self._since // self.segment_steps, self.table.shape[2] - 1)
         return self.table[self._which, self._slot(goal), k]

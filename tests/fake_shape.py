@@ -4,8 +4,10 @@ evaluation's goal logic without physics.
 Targets are lobe counts 2 and 3. The share of lobe k rises by 0.4 a step while the action
 lies within 0.25 (max-norm) of ``SPOT[k]`` and falls by half otherwise, so the oracle
 constant of target k is ``SPOT[k]`` and reaches a share >= 0.5 after 2 steps. The target
-is drawn at reset and switched at step ``SWITCH_AT`` (to the other lobe count: the same
-seed gives the same targets whatever the policy does). Each
+is drawn at reset and switched for step ``SWITCH_AT`` (to the other lobe count: the same
+seed gives the same targets whatever the policy does). As in DropShape-v1 the
+observation's ``desired_goal`` is a one-hot over ``GOALS`` holding the NEXT step's target,
+and the info of a step its own target and whether it switched at that step's start. Each
 step lasts 0.5 time units.
 """
 from __future__ import annotations
@@ -24,8 +26,15 @@ SPOT = {2: np.array([0.5, -0.5]), 3: np.array([-0.5, 0.5])}
 DT = 0.5
 
 
+class _Task:
+    goals = np.array(GOALS)
+
+
 class _Core:
-    """What the grid search reads off the env: the action mapping (a′ = 3 + 3u, f′ = 0.775 + 0.225u)."""
+    """What the baselines read off the env: the action mapping (a′ = 3 + 3u, f′ = 0.775 +
+    0.225u) and the task's goals."""
+
+    task = _Task()
 
     @staticmethod
     def map_actions(u):
@@ -40,7 +49,7 @@ class FakeShapeVectorEnv(VectorEnv):
         self.num_envs, self.max_episode_steps, self.core = num_envs, STEPS, _Core()
         single = spaces.Dict({"observation": spaces.Box(-1, 1, (3,), np.float32),
                               "achieved_goal": spaces.Box(0, 1, (1,), np.float32),
-                              "desired_goal": spaces.Box(0, 12, (1,), np.float32)})
+                              "desired_goal": spaces.Box(0, 1, (len(GOALS),), np.float32)})
         self.single_observation_space, self.observation_space = single, batch_space(single, num_envs)
         self.single_action_space = spaces.Box(-1, 1, (2,), np.float32)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -49,7 +58,7 @@ class FakeShapeVectorEnv(VectorEnv):
         share = self.shares[np.arange(self.num_envs), self.goal - 1]
         return {"observation": np.stack([share, self.last[:, 0], self.last[:, 1]], -1).astype(np.float32),
                 "achieved_goal": share[:, None].astype(np.float32),
-                "desired_goal": self.goal[:, None].astype(np.float32)}
+                "desired_goal": (np.array(GOALS)[None, :] == self.goal[:, None]).astype(np.float32)}
 
     def reset(self, *, seed=None, options=None):
         n = self.num_envs
@@ -65,10 +74,7 @@ class FakeShapeVectorEnv(VectorEnv):
         n = self.num_envs
         u = np.clip(np.asarray(actions, float), -1, 1)
         self.t += 1
-        switched = np.zeros(n, bool)
-        if self.t == SWITCH_AT + 1:  # the target changes at the start of this step
-            self.goal = np.array([GOALS[1 - GOALS.index(g)] for g in self.goal])
-            switched[:] = True
+        switched = np.full(n, self.t == SWITCH_AT + 1)  # step SWITCH_AT (from 0) has the new target
         for k, spot in SPOT.items():
             near = np.max(np.abs(u - spot), axis=1) <= 0.25
             self.shares[:, k - 1] = np.where(near, np.minimum(1.0, self.shares[:, k - 1] + 0.4),
@@ -79,6 +85,8 @@ class FakeShapeVectorEnv(VectorEnv):
         info = {"desired_lobes": self.goal.copy(), "target_switched": switched, "target_share": share.copy(),
                 "lobe_shares": self.shares.copy(), "reward_task": share.copy(), "reward_control": control,
                 "time": np.full(n, DT * self.t), "is_success": share >= 0.5}
+        if self.t == SWITCH_AT:  # the next step's target, announced by this observation
+            self.goal = np.array([GOALS[1 - GOALS.index(g)] for g in self.goal])
         done = np.full(n, self.t >= STEPS)
         return self._obs(), share + control, np.zeros(n, bool), done, info
 

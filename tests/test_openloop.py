@@ -17,13 +17,18 @@ FAKE = register_fake()
 SHORT = {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}
 
 
-def test_goal_of_reads_info_then_the_observation():
-    obs = {"desired_goal": np.array([[3.0], [2.0]])}
-    assert goal_of(obs, {}, 2).tolist() == [3, 2]  # after a reset: the observation
+def test_goal_of_reads_the_observation_then_info():
+    one_hot = {"desired_goal": np.array([[0, 0, 1, 0, 0], [1, 0, 0, 0, 0]], np.float32)}
+    assert goal_of(one_hot, {}, 2, goals=(4, 5, 8, 9, 10)).tolist() == [8, 4]
+    assert goal_of(one_hot, {}, 2).tolist() == [3, 1]  # no goals given: lobe counts 1..d
     info = {"desired_lobes": np.array([4, 5]), "_desired_lobes": np.array([True, False])}
-    assert goal_of(obs, info, 2).tolist() == [4, 2]  # member 1 was just reset
+    # the observation holds the next step's target, the info the last step's: obs wins
+    assert goal_of(one_hot, info, 2, goals=(4, 5, 8, 9, 10)).tolist() == [8, 4]
+    assert goal_of(np.zeros((2, 3)), info, 2).tolist() == [4, -1]
     assert goal_of(np.zeros((2, 3)), {}, 2).tolist() == [-1, -1]  # no goal
-    assert decode_goal(np.array([[0, 0, 1, 0], [1, 0, 0, 0]])).tolist() == [3, 1]  # one-hot
+    assert decode_goal(np.array([[3.0], [5.0]])).tolist() == [3, 5]
+    with pytest.raises(ValueError, match="desired_goal has 5 entries but goals=\\(4, 5\\) has 2"):
+        decode_goal(one_hot["desired_goal"], (4, 5))
 
 
 def test_schedule_is_indexed_by_the_time_since_the_switch():
@@ -32,15 +37,13 @@ def test_schedule_is_indexed_by_the_time_since_the_switch():
     table[0, 1, :, 0] = [-0.1, -0.2, -0.3]  # target 3
     p = B.SchedulePolicy(table, goals=(2, 3), segment_steps=2)
     p.start(1)
-    obs = {"desired_goal": np.array([[2.0]])}
-    seen = [p.act(obs, {})[0, 0]]
-    for step in range(1, 8):
-        goal = 2 if step < 4 else 3
-        info = {"desired_lobes": np.array([goal]), "target_switched": np.array([step == 4])}
+    seen = []
+    for step in range(8):
+        goal = 2 if step < 4 else 3  # announced by the observation the step before
+        info = {"target_switched": np.array([step == 5])} if step else {}  # a step late: ignored
         seen.append(p.act({"desired_goal": np.array([[goal]])}, info)[0, 0])
-    # target 2 from the reset in segments of 2 steps; the switch at the start of step 4
-    # shows in step 4's info, so step 5 is one step into target 3's schedule
-    assert np.round(np.asarray(seen, float), 3).tolist() == [0.1, 0.1, 0.2, 0.2, -0.1, -0.2, -0.2, -0.3]
+    # target 2 from the reset, then target 3 from its first step, in segments of 2 steps
+    assert np.round(np.asarray(seen, float), 3).tolist() == [0.1, 0.1, 0.2, 0.2, -0.1, -0.1, -0.2, -0.2]
     with pytest.raises(ValueError, match="must be \\(candidates, max\\(1, len\\(goals\\)\\)=2"):
         B.SchedulePolicy(np.zeros((1, 1, 3, 2)), goals=(2, 3))
     with pytest.raises(ValueError, match="outside \\[-1, 1\\]"):
@@ -57,10 +60,10 @@ def test_grid_finds_each_targets_constant_and_the_oracle_reaches_it():
     r = evaluate(FAKE, [oracle] * 2, 3, time_to_target=True)
     segs = r["segments"][0]
     assert [s["step"] for s in segs] == [0, SWITCH_AT] * 3
-    # 2 steps of 0.5 from the reset; after a switch one more (the switch shows a step late)
-    assert [s["time"] for s in segs] == [1.0, 1.5] * 3
+    # 2 steps of 0.5 from the reset and from a switch (the observation announces it)
+    assert [s["time"] for s in segs] == [1.0, 1.0] * 3
     s = ttt.summarize(r["segments"])
-    assert (s["median"]["value"], s["p90"]["value"], s["never"]["value"]) == (1.0, 1.5, 0.0)
+    assert (s["median"]["value"], s["p90"]["value"], s["never"]["value"]) == (1.0, 1.0, 0.0)
     single = B.SchedulePolicy.constant(g.actions[g.best()])
     never = ttt.summarize(evaluate(FAKE, [single] * 2, 3, time_to_target=True)["segments"])
     assert never["never"]["value"] == 0.5  # one constant serves only one of the two targets
