@@ -323,8 +323,7 @@ def _findings(T, tables, chosen_rd, rmap, ang) -> list[str]:
                                                ramped=_classes(by["ramped"]),
                                                tail=T["finding-ringing-none-agree"] if total == 0 else "."))
     eq7 = by["paper-eq7"]
-    out.append(T["finding-damping"].format(blown=len(eq7) - _score(eq7)[1], cases=len(eq7),
-                                           relative=_classes(by["relative"]), base=_classes(base)))
+    out.append(T["finding-damping"].format(eq7=_classes(eq7), relative=_classes(by["relative"]), base=_classes(base)))
     sparse_imbalance = [r.symmetry.max_imbalance for r in by["sparse"] if r.symmetry]
     out.append(T["finding-connectivity"].format(
         sparse=_classes(by["sparse"]), second=_classes(by["second-neighbours"]),

@@ -4,10 +4,10 @@ Writes OUT/REPRODUCTION.md and OUT/figures/*.png|gif. The regime map's chunks ar
 in OUT/.cache (or --cache), so an interrupted run resumes and a rerun reads the map back.
 --out docs regenerates the project's own report.
 
-Measured on this project's dev machine (2 cores shared with other jobs): 23 min from
-empty caches (numba's and the map's; the map takes 16.5 of them), 2.3 min with the map
-read back from the cache; --quick, a smoke test of the same pipeline whose numbers are
-not the study's, 47 s with numba's cache warm.
+Measured on this project's dev machine (2 cores shared with other jobs): 12.8 min with an
+empty map cache (load ~4, numba's cache warm; an empty numba cache adds about 20 s), 3.1 min
+with the map read back from the cache; --quick, a smoke test of the same pipeline whose
+numbers are not the study's, 59 s from empty caches and 41 s with numba's warm (load 0.3-1.3).
 """
 from __future__ import annotations
 
