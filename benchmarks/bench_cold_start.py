@@ -57,6 +57,8 @@ CASES = {
     "default_kernel_first_advance_s": (KERNEL_CASE.format(scene=""), None),
     "warm_kernel_first_advance_s": (KERNEL_CASE.format(scene=""), "default_kernel_first_advance_s"),
     "polygon_env_first_step_s": (ENV_CASE.format(env_id="drop_env/DropPolygon-v0"), None),
+    # The v1 configuration: RK4 at dt = 0.04 with the fold test, 100 substeps a step.
+    "v1_polygon_env_first_step_s": (ENV_CASE.format(env_id="drop_env/DropPolygon-v1"), None),
     # A fixed-step explicit tableau at a larger step with the fold test on (its default).
     "rk4_dt0.02_first_advance_s": (KERNEL_CASE.format(scene="integrator='rk4', dt=0.02"), None),
 }

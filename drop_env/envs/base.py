@@ -17,11 +17,12 @@ from .config import EnvConfig, split_kwargs
 from .core import DropCore
 
 
-def make_core(task_class, batch: int, kwargs: dict) -> DropCore:
-    """A core from the keyword arguments of an env: EnvConfig's and the task's fields."""
+def make_core(task_class, batch: int, kwargs: dict, defaults: dict | None = None) -> DropCore:
+    """A core from the keyword arguments of an env: EnvConfig's and the task's fields,
+    over ``defaults`` (a version's own defaults of those fields; v0 has none)."""
     # Each task samples as densely as its reward needs: polygon shares are averages of a
     # smooth quantity (10 samples a default interval), strobes are interpolated (50).
-    kwargs = {"sample_every": task_class.default_sample_every, **kwargs}
+    kwargs = {"sample_every": task_class.default_sample_every, **(defaults or {}), **kwargs}
     env_kw, rest = split_kwargs(EnvConfig, kwargs)
     task_kw, unknown = split_kwargs(task_class, rest)
     if unknown:
@@ -41,15 +42,31 @@ def _member_info(info: dict, i: int) -> dict:
     return {k: (v[i] if isinstance(v, np.ndarray) and v.ndim else v) for k, v in info.items()}
 
 
+# Observations are arrays (B, n) or, for a goal-conditioned task, dicts of them.
+def obs_row(obs, i: int):
+    """Member ``i``'s observation, a copy."""
+    return {k: v[i].copy() for k, v in obs.items()} if isinstance(obs, dict) else obs[i].copy()
+
+
+def obs_put(obs, index, new) -> None:
+    """Overwrite the rows ``index`` of ``obs`` with ``new`` (same structure)."""
+    if isinstance(obs, dict):
+        for k in obs:
+            obs[k][index] = new[k]
+    else:
+        obs[index] = new
+
+
 class DropEnv(gym.Env):
     """A single drop environment: the batched core with B = 1 (subclasses set the task)."""
 
     task_class: type = None
+    defaults: dict = {}  # a version's defaults of the EnvConfig and task fields
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
     def __init__(self, render_mode: str | None = None, **kwargs):
         _check_render_mode(render_mode, self.metadata["render_modes"])
-        self.core = make_core(self.task_class, 1, kwargs)
+        self.core = make_core(self.task_class, 1, kwargs, self.defaults)
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": self.core.config.render_fps}
         self.action_space = self.core.action_space
@@ -69,7 +86,7 @@ class DropEnv(gym.Env):
         self.core.reset(np.array([0]))
         if self.render_mode == "human":
             self.render()
-        return self.core.observe()[0], {}
+        return obs_row(self.core.observe(), 0), {}
 
     def step(self, action):
         u = np.asarray(action)
@@ -78,7 +95,7 @@ class DropEnv(gym.Env):
         obs, reward, terminated, info = self.core.step(u[None])
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), False, _member_info(info, 0)
+        return obs_row(obs, 0), float(reward[0]), bool(terminated[0]), False, _member_info(info, 0)
 
     def render(self):
         if self.render_mode is None:
@@ -151,6 +168,7 @@ class DropVectorEnv(VectorEnv):
     """
 
     task_class: type = None
+    defaults: dict = {}  # a version's defaults of the EnvConfig and task fields
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
@@ -160,7 +178,7 @@ class DropVectorEnv(VectorEnv):
         if max_episode_steps is not None:
             max_episode_steps = integer("max_episode_steps", max_episode_steps, low=1, hint="or None (no limit)")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
-        self.core = make_core(self.task_class, num_envs, kwargs)
+        self.core = make_core(self.task_class, num_envs, kwargs, self.defaults)
         self.num_envs = self.core.batch
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
@@ -216,7 +234,7 @@ class DropVectorEnv(VectorEnv):
         if self.autoreset_mode is AutoresetMode.NEXT_STEP and len(pending):
             # this step's interval of those members is discarded: they start afresh
             self.core.reset(pending)
-            obs[pending] = self.core.observe(pending)
+            obs_put(obs, pending, self.core.observe(pending))
             reward[pending] = 0.0
             terminated[pending] = truncated[pending] = done[pending] = False
             has_info[pending] = False
@@ -224,11 +242,11 @@ class DropVectorEnv(VectorEnv):
             index = np.nonzero(done)[0]
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in index:
-                final_obs[i] = obs[i].copy()  # obs[i] is overwritten by the reset below
+                final_obs[i] = obs_row(obs, i)  # obs[i] is overwritten by the reset below
             extra = {"final_obs": final_obs, "_final_obs": done.copy(),
                      "final_info": _masked(info, done), "_final_info": done.copy()}
             self.core.reset(index)
-            obs[index] = self.core.observe(index)
+            obs_put(obs, index, self.core.observe(index))
             has_info[index] = False
         self._ended = done.copy()
         return obs, reward, terminated, truncated, {**_masked(info, has_info), **extra}

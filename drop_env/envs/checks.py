@@ -63,3 +63,11 @@ def seed(value, name: str = "seed") -> int | None:
     if value is None:
         return None
     return integer(name, value, low=0, hint="give None or a non-negative integer, e.g. seed=0")
+
+
+def success_threshold(value) -> float | None:
+    """A task's ``success_threshold``: None (no ``is_success``) or a score in (0, 1]."""
+    if value is None:
+        return None
+    return real("success_threshold", value, low=0.0, high=1.0, low_open=True,
+                hint="a task score in (0, 1], e.g. 0.5, or None")

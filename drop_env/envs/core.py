@@ -27,7 +27,9 @@ class DropCore:
     """B members of one environment configuration and one task."""
 
     def __init__(self, config: EnvConfig, task, batch: int):
-        """``task``: a PolygonTask or LockingTask (anything with ``bind``)."""
+        """``task``: a PolygonTask, LockingTask or ShapeTask (anything with ``bind``). A
+        bound task may shape the observation (``observation_space(features_space)`` and
+        ``observation(features, index)``, e.g. a goal-conditioned Dict)."""
         batch = integer("num_envs", batch, low=1, hint="the number of members, e.g. 16")
         self.config, self.batch = config, batch
         self.closed = False
@@ -44,12 +46,15 @@ class DropCore:
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         n_obs = self._obs_size()
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float32)
+        self._shapes_observation = hasattr(self.task, "observation")
+        if self._shapes_observation:
+            self.observation_space = self.task.observation_space(self.observation_space)
         self.rngs = [seeding.np_random(None)[0] for _ in range(batch)]
         self.state = self.kernel.initial_state(batch, positions=self.equilibrium)
         self.a = np.zeros(batch)
         self.f = np.zeros(batch)
         self.elapsed = np.zeros(batch, np.int64)
-        self.task.reset(batch, np.arange(batch), self.state)
+        self.task.reset(batch, np.arange(batch), self.state, self.rngs)
 
     # -- closing (a kernel pickles as its scene and options, so the core pickles as is) --
     def close(self) -> None:
@@ -68,8 +73,13 @@ class DropCore:
             return 4 * net.n_masses + 4
         return 2 * len(self._ring_layers) + sum(net.layers[L] // 2 for L in self._mode_layers) + 4
 
-    def observe(self, index=slice(None)) -> np.ndarray:
-        """Observations of the members ``index`` as float32 (b, obs_dim); see the env docs."""
+    def observe(self, index=slice(None)):
+        """Observations of the members ``index``: float32 (b, obs_dim), or the task's
+        shape of them (a dict of such arrays); see the env docs."""
+        features = self._features(index)
+        return self.task.observation(features, index) if self._shapes_observation else features
+
+    def _features(self, index) -> np.ndarray:
         st = self.state
         pos, vel = st.positions[index], st.velocities[index]
         tail = [np.sin(st.phase[index])[:, None], np.cos(st.phase[index])[:, None],
@@ -114,7 +124,8 @@ class DropCore:
         self.a[index] = 0.0
         self.f[index] = 0.0
         self.elapsed[index] = 0
-        self.task.reset(self.batch, index, st)
+        # the task draws what it draws (a goal, say) after the perturbation, from the same RNGs
+        self.task.reset(self.batch, index, st, self.rngs)
 
     def map_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """Check actions (B, 2), clip them to [-1, 1] and map them linearly to a′ and f′."""
@@ -143,7 +154,8 @@ class DropCore:
         self.state, self.a, self.f = roll.state, a, f
         self.elapsed += 1
         periods = f * self.config.n_substeps * self.config.dt
-        score, info = self.task.evaluate(roll.record["positions"], roll.record["phase"], periods)
+        score, info = self.task.evaluate(roll.record["positions"], roll.record["phase"], periods,
+                                         self.state.alive)
         blew_up = was_alive & ~self.state.alive
         score = np.where(self.state.alive, score, 0.0)
         a_max = self.config.a_range[1]

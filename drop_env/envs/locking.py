@@ -1,7 +1,7 @@
 """``drop_env/DropLocking-v0``: make the vibrated drop respond at f_p / q."""
 from __future__ import annotations
 
-from . import _docs
+from . import _docs, v1
 from .base import DropEnv, DropVectorEnv
 from .locking_task import LockingTask
 
@@ -44,6 +44,9 @@ _DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the f
     ## Version history
 
     - v0: first version.
+    - v1: the same task on the v1 configuration (:mod:`drop_env.envs.v1`): a lower
+      action box where more targets are reachable, RK4 at dt = 0.04, longer control
+      intervals and episodes, ``info["is_success"]``; see docs/ENVIRONMENTS.md.
 """
 
 
@@ -55,5 +58,15 @@ class DropLockingVectorEnv(DropVectorEnv):
     task_class = LockingTask
 
 
-DropLockingEnv.__doc__ = _DOC
-DropLockingVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
+
+
+class DropLockingV1Env(DropLockingEnv):
+    defaults = v1.LOCKING
+
+
+class DropLockingV1VectorEnv(DropLockingVectorEnv):
+    defaults = v1.LOCKING
+
+
+DropLockingEnv.__doc__ = DropLockingV1Env.__doc__ = _DOC
+DropLockingVectorEnv.__doc__ = DropLockingV1VectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..observables import radii
 from ..network.network import Network
-from .checks import integer, real, ring_index
+from .checks import integer, real, ring_index, success_threshold
+from .polygon_task import success
 from .strobe import StrobeBuffer
 
 CANDIDATE_RATIOS = (1, 2, 4, 8)
@@ -54,6 +55,8 @@ class LockingTask:
         lock_tolerance: tol, how close strobes must be, as a fraction of the oscillation size.
         response_floor: floor, an oscillation (rms, rest lengths) well below it earns nothing.
         layer: the ring whose mass radii are the signal (1 = innermost, -1 = outermost).
+        success_threshold: with a number, ``info["is_success"]`` says whether the lock
+            score of the target reached it (None: no ``is_success``, as in v0).
     """
 
     target_ratio: int = 1
@@ -61,6 +64,7 @@ class LockingTask:
     lock_tolerance: float = 0.1
     response_floor: float = 0.01
     layer: int = -1
+    success_threshold: float | None = None
 
     default_sample_every = 10  # substeps between reward samples unless sample_every is given
 
@@ -77,6 +81,7 @@ class LockingTask:
             put(name, real(name, getattr(self, name), low=0.0, low_open=True,
                            hint=f"a positive number (default {getattr(LockingTask, name)})"))
         put("layer", ring_index(self.layer))
+        put("success_threshold", success_threshold(self.success_threshold))
 
     def bind(self, network: Network, equilibrium: np.ndarray, config) -> "_LockingRun":
         """The task for ``network`` run under ``config`` (an EnvConfig)."""
@@ -104,7 +109,7 @@ class _LockingRun:
         if task.target_ratio not in self.ratios:
             self.ratios = tuple(sorted(self.ratios + (task.target_ratio,)))
 
-    def reset(self, batch: int, index: np.ndarray, state) -> None:
+    def reset(self, batch: int, index: np.ndarray, state, rngs=None) -> None:
         width = self.ring.stop - self.ring.start
         if self.buffer is None or len(self.buffer.count) != batch:
             self.buffer = StrobeBuffer(batch, self.task.lock_periods, width)
@@ -112,7 +117,8 @@ class _LockingRun:
         self.s2[index], self.n_eval[index] = 0.0, 0
         self.buffer.reset(index, state.phase[index], radii(state.positions[index, self.ring]))
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> tuple[np.ndarray, dict]:
+    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
+                 alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
         """Score the interval's samples (B, T, N, 2) and phases (B, T); ``periods`` (B,)
         is how many forcing periods the interval lasted (f′ times its length)."""
         t = self.task
@@ -144,7 +150,10 @@ class _LockingRun:
             "oscillation": np.sqrt(s2),
             "strobes": n_strobes,
         }
-        return scores[:, self.ratios.index(t.target_ratio)], info
+        score = scores[:, self.ratios.index(t.target_ratio)]
+        if t.success_threshold is not None:
+            info["is_success"] = success(score, t.success_threshold, alive)
+        return score, info
 
     @staticmethod
     def _score(match: np.ndarray, q: int) -> np.ndarray:

@@ -1,7 +1,7 @@
 """``drop_env/DropPolygon-v0``: hold the vibrated drop in a polygon of n lobes."""
 from __future__ import annotations
 
-from . import _docs
+from . import _docs, v1
 from .base import DropEnv, DropVectorEnv
 from .polygon_task import PolygonTask
 
@@ -35,6 +35,9 @@ _DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` l
     ## Version history
 
     - v0: first version.
+    - v1: the same task on the v1 configuration (:mod:`drop_env.envs.v1`): a lower
+      action box where more targets are reachable, RK4 at dt = 0.04, longer control
+      intervals and episodes, ``info["is_success"]``; see docs/ENVIRONMENTS.md.
 """
 
 
@@ -46,5 +49,15 @@ class DropPolygonVectorEnv(DropVectorEnv):
     task_class = PolygonTask
 
 
-DropPolygonEnv.__doc__ = _DOC
-DropPolygonVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
+
+
+class DropPolygonV1Env(DropPolygonEnv):
+    defaults = v1.POLYGON
+
+
+class DropPolygonV1VectorEnv(DropPolygonVectorEnv):
+    defaults = v1.POLYGON
+
+
+DropPolygonEnv.__doc__ = DropPolygonV1Env.__doc__ = _DOC
+DropPolygonVectorEnv.__doc__ = DropPolygonV1VectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..observables import polygon_modes, radii
 from ..network.network import Network
-from .checks import integer, real, ring_index
+from .checks import integer, real, ring_index, success_threshold
 
 
 @dataclass(frozen=True)
@@ -20,11 +20,14 @@ class PolygonTask:
         deform_floor: a deformation (rms radial deviation from equilibrium, in rest
             lengths) well below this earns nothing, so a round drop is not rewarded for
             the share of its numerical noise.
+        success_threshold: with a number, ``info["is_success"]`` says whether the share of
+            the target reached it (None: no ``is_success``, as in v0).
     """
 
     target_lobes: int = 8
     layer: int = -1
     deform_floor: float = 0.01
+    success_threshold: float | None = None
 
     default_sample_every = 50  # substeps between reward samples unless sample_every is given
 
@@ -33,6 +36,7 @@ class PolygonTask:
         object.__setattr__(self, "layer", ring_index(self.layer))
         object.__setattr__(self, "deform_floor", real("deform_floor", self.deform_floor, low=0.0, low_open=True,
                                                       hint="a deformation in rest lengths, e.g. 0.01"))
+        object.__setattr__(self, "success_threshold", success_threshold(self.success_threshold))
 
     def bind(self, network: Network, equilibrium: np.ndarray, config=None) -> "_PolygonRun":
         """The task for ``network``; deviations are measured from ``equilibrium``."""
@@ -46,6 +50,12 @@ class PolygonTask:
         return _PolygonRun(self, network, ring, radii(equilibrium)[network.layer_slices[ring]])
 
 
+def success(score: np.ndarray, threshold: float, alive: np.ndarray | None) -> np.ndarray:
+    """Members whose task score reached ``threshold`` (a blown-up member never has)."""
+    ok = score >= threshold
+    return ok if alive is None else ok & alive
+
+
 class _PolygonRun:
     """The task bound to a network: evaluates a control interval for all B members."""
 
@@ -54,10 +64,11 @@ class _PolygonRun:
     def __init__(self, task: PolygonTask, network: Network, ring: int, reference: np.ndarray):
         self.task, self.network, self.ring, self.reference = task, network, ring, reference
 
-    def reset(self, batch: int, index: np.ndarray, state) -> None:
+    def reset(self, batch: int, index: np.ndarray, state, rngs=None) -> None:
         """Nothing is carried over between intervals."""
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> tuple[np.ndarray, dict]:
+    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
+                 alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
         """Share of lobe n in the deformation power of the T samples (B, T, N, 2) of the
         last interval: Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
         amp = polygon_modes(samples, self.network, self.ring, reference=self.reference).amplitude
@@ -69,4 +80,7 @@ class _PolygonRun:
             "lobe_shares": shares,
             "deformation": np.sqrt(power.sum(axis=-1) / T),
         }
-        return shares[:, self.task.target_lobes - 1], info
+        score = shares[:, self.task.target_lobes - 1]
+        if self.task.success_threshold is not None:
+            info["is_success"] = success(score, self.task.success_threshold, alive)
+        return score, info

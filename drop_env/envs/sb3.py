@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from . import MAX_EPISODE_STEPS
+REGISTERED = "registered"  # max_episode_steps: the id's registered limit
 
 
 class DropSB3VecEnv(VecEnv):
@@ -102,10 +102,13 @@ class DropSB3VecEnv(VecEnv):
 
 
 def make_sb3_vec_env(env_id: str, num_envs: int = 8, seed: int | None = None,
-                     max_episode_steps: int | None = MAX_EPISODE_STEPS, **kwargs) -> DropSB3VecEnv:
+                     max_episode_steps: int | None | str = REGISTERED, **kwargs) -> DropSB3VecEnv:
     """An SB3 ``VecEnv`` of ``num_envs`` members of ``env_id`` (the env's keywords in
-    ``kwargs``); seeded with ``seed`` the members equal single envs seeded seed, seed+1, ..."""
+    ``kwargs``); seeded with ``seed`` the members equal single envs seeded seed, seed+1, ...
+    ``max_episode_steps``: the id's registered limit (default), an int, or None (none)."""
     kwargs.setdefault("autoreset_mode", AutoresetMode.SAME_STEP)
+    if max_episode_steps == REGISTERED:
+        max_episode_steps = gym.spec(env_id).max_episode_steps
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
                         max_episode_steps=max_episode_steps, **kwargs)
     out = DropSB3VecEnv(venv.unwrapped)

@@ -1,0 +1,268 @@
+"""The v1 environments: the API checkers, registration, vector == singles bitwise, the SB3
+adapter with its registered limits, folding, the goal-conditioned shape task (its reward
+from the goals, its seeded switching), bad keywords, and v0 left as it was."""
+from __future__ import annotations
+
+import hashlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import drop_env  # noqa: F401  (registers the ids)
+from drop_env.envs import REACHABLE_LOBES, REACHABLE_RATIOS, v1
+from drop_env.envs.shape import DropShapeEnv
+
+V1 = ["drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1"]
+SHORT_HOLDS = dict(hold_range=(8.0, 20.0))  # 2 to 5 steps: switches within a short test
+
+
+def flat(obs) -> bytes:
+    """An observation's bytes (a dict's in key order)."""
+    if isinstance(obs, dict):
+        return b"".join(np.asarray(obs[k]).tobytes() for k in sorted(obs))
+    return np.asarray(obs).tobytes()
+
+
+def assert_same_info(ours: dict, theirs: dict, where):
+    assert sorted(ours) == sorted(theirs), where
+    for k, v in theirs.items():
+        if isinstance(v, dict):
+            assert_same_info(ours[k], v, (where, k))
+        elif v.dtype == object:
+            for i, (x, y) in enumerate(zip(ours[k], v)):
+                assert flat(x) == flat(y) if isinstance(y, (np.ndarray, dict)) else x == y, (where, k, i)
+        else:
+            assert ours[k].dtype == v.dtype and ours[k].tobytes() == v.tobytes(), (where, k)
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_gymnasium_check_env(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gym.make(env_id).unwrapped, skip_render_check=False)
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(gym.make(env_id).unwrapped, warn=True)
+
+
+def test_registration_and_the_v1_configuration():
+    steps = {"drop_env/DropPolygon-v1": v1.MAX_EPISODE_STEPS["polygon"],
+             "drop_env/DropLocking-v1": v1.MAX_EPISODE_STEPS["locking"],
+             "drop_env/DropShape-v1": v1.MAX_EPISODE_STEPS["shape"]}
+    for env_id, n in steps.items():
+        spec = gym.spec(env_id)
+        assert spec.max_episode_steps == n != 200
+        assert spec.vector_entry_point.endswith("VectorEnv")
+        cfg = gym.make(env_id).unwrapped.core.config
+        assert (cfg.a_range, cfg.f_range, cfg.dt, cfg.integrator) == (v1.A_RANGE, v1.F_RANGE, v1.DT, "rk4")
+        assert cfg.control_interval == v1.CONTROL_INTERVAL and cfg.stability.detect_folding
+        assert n * cfg.n_substeps * cfg.dt == v1.EPISODE_TIME[env_id.split("Drop")[1].split("-")[0].lower()]
+    assert gym.make(V1[0]).unwrapped.core.task.task.target_lobes == v1.POLYGON["target_lobes"]
+    assert gym.make(V1[1]).unwrapped.core.task.task.target_ratio == v1.LOCKING["target_ratio"]
+    assert 2 in REACHABLE_RATIOS and 8 in REACHABLE_LOBES and len(REACHABLE_LOBES) >= 4
+    # a keyword still overrides the version's default
+    assert gym.make(V1[0], dt=0.02, control_interval=2.0).unwrapped.core.config.n_substeps == 100
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_sb3_adapter_uses_the_registered_limit(env_id):
+    from drop_env.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env(env_id, num_envs=2, seed=0)
+    assert venv.venv.max_episode_steps == gym.spec(env_id).max_episode_steps
+    assert make_sb3_vec_env(env_id, num_envs=2, max_episode_steps=7).venv.max_episode_steps == 7
+    assert make_sb3_vec_env(env_id, num_envs=2, max_episode_steps=None).venv.max_episode_steps is None
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=lambda m: m.name)
+@pytest.mark.parametrize("env_id", V1)
+def test_vector_equals_single_envs_bitwise(env_id, mode):
+    """One kernel call for n members equals SyncVectorEnv over n single envs seeded s, s+1,
+    ...: observations (Dict for the shape task), rewards, flags, every info entry and mask,
+    across time limits and autoresets."""
+    n, limit, steps, seed = 3, 4, 10, 5
+    kw = SHORT_HOLDS if "Shape" in env_id else {}
+    ours = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=limit,
+                        autoreset_mode=mode, **kw)
+    theirs = SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=limit, **kw)] * n, autoreset_mode=mode)
+    assert ours.single_observation_space == theirs.single_observation_space
+    o1, _ = ours.reset(seed=seed)
+    o2, _ = theirs.reset(seed=seed)
+    assert flat(o1) == flat(o2)
+    actions = np.random.default_rng(2).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+    for t in range(steps):
+        r1, r2 = ours.step(actions[t]), theirs.step(actions[t])
+        assert flat(r1[0]) == flat(r2[0]), t
+        for k in (1, 2, 3):
+            assert r1[k].dtype == r2[k].dtype and r1[k].tobytes() == r2[k].tobytes(), (t, k)
+        assert_same_info(r1[4], r2[4], t)
+
+
+@pytest.mark.parametrize("env_id", V1[:2])
+def test_is_success_is_the_task_score_reaching_one_half(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    for u in np.random.default_rng(0).uniform(-1, 1, (4, 2)).astype(np.float32):
+        _, r, _, _, info = env.step(u)
+        assert info["is_success"] == (info["reward_task"] >= 0.5)
+        assert r == info["reward_task"] + info["reward_control"] + info["reward_instability"]
+
+
+def test_folding_at_the_box_edge_terminates_with_the_penalty():
+    """a′ = 6, f′ = 0.55 (the box's corner) lies below the folding line of the tongue map:
+    the network turns inside out, the kernel stops it, and the episode ends there."""
+    for env_id in V1:
+        env = gym.make(env_id)
+        obs, _ = env.reset(seed=0)
+        for step in range(60):
+            prev_desired = obs["desired_goal"] if isinstance(obs, dict) else None
+            obs, r, terminated, truncated, info = env.step(np.array([1.0, -1.0], np.float32))
+            if terminated:
+                break
+        assert terminated and not truncated, env_id
+        assert info["instability"].startswith("folded"), info["instability"]
+        assert r == -v1.POLYGON["instability_penalty"] + info["reward_control"] and info["reward_task"] == 0.0
+        assert info["is_success"] is False or not info["is_success"]
+        assert np.all(np.isfinite(obs["observation"] if isinstance(obs, dict) else obs))
+        if "Shape" in env_id:
+            assert not obs["achieved_goal"].any()
+            assert env.unwrapped.compute_reward(obs["achieved_goal"], prev_desired, info) == r
+
+
+def _shape_rollout(env, seed, actions):
+    obs, _ = env.reset(seed=seed)
+    out = []
+    for u in actions:
+        desired = obs["desired_goal"]
+        obs, r, term, trunc, info = env.step(u)
+        out.append((desired, obs, r, info))
+        if term or trunc:
+            break
+    return out
+
+
+def test_shape_reward_is_compute_reward_bitwise():
+    """Each step's reward is compute_reward(achieved goal after the step, desired goal
+    before it, the step's info), for single transitions, a batch of them with a list of
+    infos (SB3's HER) and the vector env's dict of arrays; with a control cost too."""
+    env = gym.make("drop_env/DropShape-v1", control_cost=0.3, **SHORT_HOLDS)
+    actions = np.random.default_rng(3).uniform(-1, 1, (12, 2)).astype(np.float32)
+    steps = _shape_rollout(env, 1, actions)
+    assert any(info["target_switched"] for *_, info in steps)
+    for desired, obs, r, info in steps:
+        got = env.unwrapped.compute_reward(obs["achieved_goal"], desired, info)
+        assert isinstance(got, float) and got == r
+        assert info["target_share"] == obs["achieved_goal"] @ desired
+        assert info["desired_lobes"] == REACHABLE_LOBES[int(np.argmax(desired))]
+        assert info["is_success"] == (info["target_share"] >= 0.5)
+    achieved = np.stack([o["achieved_goal"] for _, o, _, _ in steps])
+    desired = np.stack([d for d, *_ in steps])
+    infos = np.array([i for *_, i in steps], dtype=object)
+    rewards = np.array([r for _, _, r, _ in steps])
+    assert env.unwrapped.compute_reward(achieved, desired, infos).tobytes() == rewards.tobytes()
+    with pytest.raises(ValueError, match=r"desired_goal has shape \(3,\); the goals have 5 entries"):
+        env.unwrapped.compute_reward(achieved[0], np.ones(3), steps[0][3])
+    with pytest.raises(TypeError, match=r"desired_goal=None must be an array of real numbers"):
+        env.unwrapped.compute_reward(achieved[0], None, steps[0][3])
+    venv = gym.make_vec("drop_env/DropShape-v1", num_envs=3, vectorization_mode="vector_entry_point",
+                        control_cost=0.3, **SHORT_HOLDS)
+    obs, _ = venv.reset(seed=0)
+    for u in np.random.default_rng(4).uniform(-1, 1, (5, 3, 2)).astype(np.float32):
+        desired = obs["desired_goal"]
+        obs, r, _, _, info = venv.step(u)
+        assert venv.unwrapped.compute_reward(obs["achieved_goal"], desired, info).tobytes() == r.tobytes()
+
+
+def test_shape_switching_is_seeded_and_follows_the_holds():
+    env = gym.make("drop_env/DropShape-v1", **SHORT_HOLDS)
+    actions = np.zeros((40, 2), np.float32)
+    a = _shape_rollout(env, 7, actions)
+    b = _shape_rollout(env, 7, actions)
+    c = _shape_rollout(env, 8, actions)
+    lobes = [info["desired_lobes"] for *_, info in a]
+    assert lobes == [info["desired_lobes"] for *_, info in b]
+    assert [flat(o) for _, o, _, _ in a] == [flat(o) for _, o, _, _ in b]
+    assert lobes != [info["desired_lobes"] for *_, info in c]
+    switched = [bool(info["target_switched"]) for *_, info in a]
+    assert not switched[0]
+    # a switch exactly where the target changes, to another target, after 2 to 5 steps
+    assert switched[1:] == [x != y for x, y in zip(lobes[1:], lobes[:-1])]
+    starts = [0] + [t for t, s in enumerate(switched) if s]
+    assert all(2 <= t1 - t0 <= 5 for t0, t1 in zip(starts, starts[1:])) and len(starts) >= 8
+    assert set(lobes) <= set(REACHABLE_LOBES)
+
+
+def test_shape_dict_spaces_through_the_sb3_adapter():
+    from stable_baselines3 import PPO
+
+    from drop_env.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("drop_env/DropShape-v1", num_envs=2, seed=0, max_episode_steps=4)
+    obs = venv.reset()
+    assert sorted(obs) == ["achieved_goal", "desired_goal", "observation"] and obs["desired_goal"].shape == (2, 5)
+    model = PPO("MultiInputPolicy", venv, n_steps=4, batch_size=8, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=8)
+    assert model.num_timesteps == 8
+    venv.reset()
+    for t in range(4):
+        obs, _, done, infos = venv.step(np.zeros((2, 2), np.float32))
+        assert done.tolist() == [t == 3] * 2
+    last = infos[0]["terminal_observation"]
+    assert sorted(last) == sorted(obs) and last["observation"].shape == (30,)
+    assert not obs["achieved_goal"].any()  # the members were reset in the same step
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(goals=(4,)), ValueError, r"goals=\(4,\) must hold at least two"),
+    (dict(goals=(4, 4)), ValueError, r"at least two different"),
+    (dict(goals=(4, 13)), ValueError, r"target_lobes=13 exceeds 12"),
+    (dict(goals=4), TypeError, r"goals=4 must be a sequence"),
+    (dict(goals=(4, 5.5)), TypeError, r"goals\[1\]=5.5 must be an integer"),
+    (dict(hold_range=(10.0, 5.0)), ValueError, r"hold_range=\(10.0, 5.0\) has max < min"),
+    (dict(hold_range=(0.0, 5.0)), ValueError, r"hold_range\[0\]=0.0 must be a finite number in \(0, inf\)"),
+    (dict(success_threshold=None), ValueError, r"success_threshold=None"),
+    (dict(success_threshold=1.5), ValueError, r"success_threshold=1.5 must be a finite number in \(0, 1\]"),
+    (dict(target_lobes=4), TypeError, r"unknown keyword argument\(s\) \['target_lobes'\]"),
+])
+def test_bad_shape_keywords_raise(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        DropShapeEnv(**kwargs)
+
+
+@pytest.mark.parametrize("env_id, kwargs, error, match", [
+    ("drop_env/DropPolygon-v1", dict(success_threshold=0.0), ValueError, r"success_threshold=0.0"),
+    ("drop_env/DropLocking-v1", dict(success_threshold="half"), TypeError, r"success_threshold='half'"),
+    ("drop_env/DropPolygon-v1", dict(goals=(4, 5)), TypeError, r"unknown keyword argument\(s\) \['goals'\]"),
+    ("drop_env/DropPolygon-v1", dict(control_interval=4.04), ValueError, r"not a multiple of sample_every"),
+])
+def test_bad_v1_keywords_raise(env_id, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        gym.make(env_id, **kwargs)
+
+
+# Rollouts of the v0 envs recorded before v1 existed: v1 changes none of v0's numbers.
+V0_ROLLOUTS = {
+    "drop_env/DropPolygon-v0": "b3fd8f985ed94d941ef8d3d75c412f9a876506543384cfa8fa423009dfc01467",
+    "drop_env/DropLocking-v0": "1224fe981d687d30b24c8b9fbf795b05aad468ad7e11f7c4120a1e3f3f28744e",
+}
+
+
+@pytest.mark.parametrize("env_id", sorted(V0_ROLLOUTS))
+def test_v0_is_unchanged(env_id):
+    env = gym.make(env_id, control_interval=0.1)
+    assert env.spec.max_episode_steps == 200
+    h = hashlib.sha256()
+    obs, info = env.reset(seed=3)
+    h.update(obs.tobytes())
+    for u in np.random.default_rng(11).uniform(-1, 1, (5, 2)).astype(np.float32):
+        obs, r, _, _, info = env.step(u)
+        h.update(obs.tobytes())
+        h.update(np.float64(r).tobytes())
+    assert h.hexdigest() == V0_ROLLOUTS[env_id]
+    assert "is_success" not in info
