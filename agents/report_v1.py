@@ -22,8 +22,6 @@ DOC = ROOT / "docs" / "BASELINES.md"
 FIGURES = ROOT / "docs" / "figures"
 TEMPLATES = Path(__file__).with_name("results_report.md")
 V0_MARKER = "<!-- v0 study (history): python -m agents.results --set v0 -->"
-# where agents.search leaves its study (the first that exists), per id
-SEARCH_FILES = ("docs/data/search/{short}.json", "runs/search/{short}/search.json", "runs/search/{short}.json")
 LABELS = {"random": "random", "best-constant": "best constant", "oracle-constant": "oracle constant (per target)",
           "open-loop-cma": "open-loop schedule (CMA-ES)", "ppo": "PPO", "recurrent-ppo": "RecurrentPPO"}
 LEARNERS = ("ppo", "recurrent-ppo")
@@ -110,7 +108,7 @@ def section(data: dict, T: dict, figures: Path = FIGURES) -> list[str]:
         fig = plot_bands({LABELS.get(k, k): v for k, v in data["curves"].items()},
                          figures / f"baselines_v1_{short}.png", T["v1-curves-title"].format(env_id=env_id), refs)
         lines += [T["v1-curves"].format(figure=fig.name), ""]
-    lines += _search(short, T)
+    lines += _search(data, T)
     for name in LEARNERS:
         r = a["policies"].get(name)
         if r is None or ref is None:
@@ -151,17 +149,18 @@ def _baseline_notes(data: dict, T: dict) -> list[str]:
     return out
 
 
-def _search(short: str, T: dict) -> list[str]:
-    for pattern in SEARCH_FILES:
-        p = ROOT / pattern.format(short=short)
-        if p.exists():
-            s = json.loads(p.read_text())
-            trials = s.get("n_trials", len(s["trials"]) if isinstance(s.get("trials"), list) else "?")
-            params = ", ".join(f"{k} = {v}" for k, v in (s.get("best_params") or {}).items()) or "—"
-            value = s.get("best_value")
-            return [T["v1-search"].format(path=pattern.format(short=short), trials=trials,
-                                          value="—" if value is None else f"{value:.2f}", params=params), ""]
-    return []
+def _search(data: dict, T: dict) -> list[str]:
+    out = []
+    for algo, s in (data.get("search") or {}).items():
+        w = s.get("winner") or {}
+        params = ", ".join(f"{k} = {v:.3g}" if isinstance(v, float) else f"{k} = {v}"
+                           for k, v in (w.get("params") or {}).items()) or "—"
+        scores = s.get("scores") or []
+        out += [T["v1-search"].format(learner=LABELS.get(algo, algo), file=s["file"], trials=s["trials"],
+                                      timesteps=s["timesteps"], wall=s["wall_s"] / 60,
+                                      lo=min(scores, default=float("nan")), hi=max(scores, default=float("nan")),
+                                      score=w.get("score", float("nan")), params=params), ""]
+    return out
 
 
 def estimate_text(plan, est: dict) -> str:

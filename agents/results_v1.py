@@ -37,6 +37,7 @@ IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape
 LEARNERS = ("ppo", "recurrent-ppo")
 OPEN_LOOP = ("best-constant", "oracle-constant", "open-loop-cma")  # what a learner must beat without feedback
 CURVE_BINS = 20
+SEARCH = ROOT / "runs" / "results" / "search"  # where agents.search writes <id>-<algo>.json
 
 
 @dataclass
@@ -294,9 +295,19 @@ def collect(plan: Plan, env_id: str) -> dict:
         if runs:
             curves[algo] = binned_curves([read_episodes(r / "episodes.csv") for r in runs])
     extra = {n: json.loads((d / f"{n}.json").read_text()) for n in ("grid", "cma") if (d / f"{n}.json").exists()}
+    search = {}
+    for algo in plan.learners:  # agents.search's summary, where a search of this id was run
+        p = SEARCH / f"{short(env_id)}-{algo}.json"
+        if p.exists():
+            s = json.loads(p.read_text())
+            done = [t for t in s.get("trials", []) if t.get("state") == "COMPLETE"]
+            search[algo] = {"file": str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p),
+                            "trials": len(done), "timesteps": s.get("timesteps"), "winner": s.get("winner"),
+                            "scores": [t["score"] for t in done],
+                            "wall_s": sum(t.get("wall_s") or 0.0 for t in done)}
     return {"env": env_id, "command": plan.command(), "plan": asdict(plan),
             "test_seeds": "member e of seed s: 1000000 + 1000 s + e", "policies": policies,
-            "training": training, "curves": curves,
+            "training": training, "curves": curves, "search": search,
             "grid": {k: extra["grid"][k] for k in ("a", "f", "returns", "goals_seen", "seconds")} if "grid" in extra
             else None,
             "cma": {k: v for k, v in extra["cma"].items() if k != "table"} if "cma" in extra else None,

@@ -83,6 +83,9 @@ def _v1_data(env_id="drop_env/DropShape-v1"):
     data = {"env": env_id, "command": plan.command(), "plan": json.loads(json.dumps(V.asdict(plan))),
             "policies": policies, "training": {"ppo": train, "recurrent-ppo": train},
             "curves": {"ppo": curve, "recurrent-ppo": curve}, "written": "2026-12-15 09:00 UTC",
+            "search": {"ppo": {"file": "runs/results/search/DropShape-v1-ppo.json", "trials": 3, "timesteps": 15000,
+                               "scores": [10.0, 30.0, 20.0], "wall_s": 600.0,
+                               "winner": {"score": 30.0, "params": {"learning_rate": 0.00123456, "gamma": 0.98}}}},
             "grid": {"a": [0.0, 6.0], "f": [0.55, 1.0], "returns": [[1.0, 2.0]] * 4, "goals_seen": [3, 4],
                      "seconds": 30.0},
             "cma": {"segment_steps": 17, "start": "oracle-constant", "start_return": 59.0, "best_return": 62.0,
@@ -108,6 +111,9 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
                   "3 lobes: a′ = 4.00, f′ = 0.80", "for 3 generations from the oracle constant (per target)",
                   "| PPO | 2 | 4096 | 100–101 (mean 100) | 40–40 | cpu |",
                   "![learning curves](figures/baselines_v1_DropShape-v1.png)",
+                  "PPO hyperparameter search (`python -m agents.search`, `runs/results/search/DropShape-v1-ppo.json`): "
+                  "3 trials of 15000 env steps (10 min of training)", "10.0 to 30.0; the winner 30.0 with "
+                  "learning_rate = 0.00123, gamma = 0.98.",
                   "**Verdict:** PPO beats the best open-loop baseline, the open-loop schedule (CMA-ES)",
                   "**Verdict:** RecurrentPPO does not differ from the best open-loop baseline"):
         assert piece in text, piece
