@@ -58,6 +58,11 @@ class Plan:
     cma_generations: int = 8
     env_kwargs: dict = field(default_factory=dict)
     cache: str = "runs/results/v1"  # relative paths are from the checkout's root
+    timesteps_recurrent: int | None = None  # RecurrentPPO's budget per run (default: timesteps)
+
+    def budget(self, algo: str) -> int:
+        """Env steps per training run of ``algo``."""
+        return self.timesteps_recurrent or self.timesteps if algo == "recurrent-ppo" else self.timesteps
 
     def argv(self) -> list[str]:
         """The command-line arguments that give this plan."""
@@ -66,7 +71,8 @@ class Plan:
                 "--grid", f"{self.grid[0]}x{self.grid[1]}", "--grid-episodes", str(self.grid_episodes),
                 "--segments", str(self.segments), "--cma-popsize", str(self.cma_popsize),
                 "--cma-episodes", str(self.cma_episodes), "--cma-generations", str(self.cma_generations),
-                "--env-kwargs", json.dumps(self.env_kwargs), "--cache", self.cache]
+                "--env-kwargs", json.dumps(self.env_kwargs), "--cache", self.cache] + (
+                    ["--timesteps-recurrent", str(self.timesteps_recurrent)] if self.timesteps_recurrent else [])
 
     @property
     def folder(self) -> Path:
@@ -172,8 +178,8 @@ def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | 
         return None
     cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress"]
     if (d / "config.yaml").exists():
-        return cmd + ["--resume", str(d), "--timesteps", str(plan.timesteps)]
-    cmd += ["--env", env_id, "--seed", str(seed), "--out", str(d), "--timesteps", str(plan.timesteps),
+        return cmd + ["--resume", str(d), "--timesteps", str(plan.budget(algo))]
+    cmd += ["--env", env_id, "--seed", str(seed), "--out", str(d), "--timesteps", str(plan.budget(algo)),
             "--eval-episodes", "1"]
     if plan.env_kwargs:
         cmd += ["--env-kwargs", json.dumps(plan.env_kwargs)]
@@ -326,10 +332,11 @@ def binned_curves(runs: list[list[dict]], bins: int = CURVE_BINS) -> dict:
 
 
 # -- the plan's cost --------------------------------------------------------------------
-def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 2) -> dict:
+def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 1) -> dict:
     """Wall time of the plan on this machine: env steps/s measured now at the batch sizes
     the plan uses, and each learner's training steps/s (env and updates) from a train.py
-    run of ``probe_rollouts`` rollouts."""
+    run of ``probe_rollouts`` rollouts (its wall time in train.json, which counts the
+    rollouts, updates and validations, plus the process's start and its evaluations)."""
     import tempfile
 
     import numpy as np  # noqa: F401
@@ -354,18 +361,21 @@ def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 2) -> dict:
         cma = (plan.cma_episodes + plan.cma_generations * n_cma) * T / rate[n_cma]
         goal = "DropShape" in env_id
         evals = (3 + goal + len(learners)) * plan.seeds * plan.episodes * T / rate[16]
-        train_rate = {}
+        train_rate, startup = {}, {}
         for algo in learners:
             with tempfile.TemporaryDirectory() as tmp:
                 cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress", "--env", env_id, "--out", tmp + "/r",
                        "--timesteps", str(probe_rollouts * 2048), "--eval-episodes", "1"]
                 cmd += ["--env-kwargs", json.dumps(plan.env_kwargs)] if plan.env_kwargs else []
                 cmd += ["--algo", algo] if algo != "ppo" else []
+                t0 = time.perf_counter()
                 subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
-                train_rate[algo] = json.loads(Path(tmp, "r", "train.json").read_text())["env_steps_per_s"]
-        train = sum(plan.seeds * plan.timesteps / train_rate[a] for a in learners)
+                wall = time.perf_counter() - t0
+                run = json.loads(Path(tmp, "r", "train.json").read_text())
+                train_rate[algo], startup[algo] = run["env_steps_per_s"], wall - run["wall_s"]
+        train = sum(plan.seeds * (plan.budget(a) / train_rate[a] + startup[a]) for a in learners)
         out[env_id] = {"steps_per_episode": T, "member_steps_per_s": {str(k): v for k, v in rate.items()},
-                       "train_steps_per_s": train_rate, "grid_s": grid, "cma_s": cma, "eval_s": evals,
+                       "train_steps_per_s": train_rate, "train_startup_s": startup, "grid_s": grid, "cma_s": cma, "eval_s": evals,
                        "train_s": train}
     return out
 
@@ -385,9 +395,12 @@ def plan_from_args(args) -> Plan:
     unknown = set(args.learners) - set(LEARNERS)
     if unknown:
         raise UserError(f"--learners {sorted(unknown)}: choose from {LEARNERS}")
+    if args.timesteps_recurrent is not None and args.timesteps_recurrent < 1:
+        raise UserError(f"--timesteps-recurrent {args.timesteps_recurrent} must be >= 1")
     return Plan(tuple(args.ids), args.seeds, args.episodes, args.timesteps, args.jobs, tuple(args.learners),
                 (na, nf), args.grid_episodes, args.segments, args.cma_popsize, args.cma_episodes,
-                args.cma_generations, parse_env_kwargs(args.env_kwargs), _relative(Path(args.cache)))
+                args.cma_generations, parse_env_kwargs(args.env_kwargs), _relative(Path(args.cache)),
+                args.timesteps_recurrent)
 
 
 def _relative(path: Path) -> str:
@@ -401,6 +414,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ids", nargs="+", default=list(IDS), help="env ids of the v1 study")
     p.add_argument("--learners", nargs="+", default=list(LEARNERS), help="ppo and/or recurrent-ppo")
     p.add_argument("--jobs", type=int, default=plan.jobs, help="tasks (processes) at once")
+    p.add_argument("--timesteps-recurrent", type=int, default=None,
+                   help="RecurrentPPO's env steps per run (default: --timesteps)")
     p.add_argument("--grid", default="x".join(map(str, plan.grid)), help="NAxNF constant forcings")
     p.add_argument("--grid-episodes", type=int, default=plan.grid_episodes, help="training episodes per grid cell")
     p.add_argument("--segments", type=int, default=plan.segments, help="segments of an open-loop schedule")

@@ -150,7 +150,7 @@ def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
     p.add_argument("--cache")
     V.add_arguments(p)
     plan = V.Plan(ids=("drop_env/DropPolygon-v0",), seeds=2, episodes=3, timesteps=999, learners=("ppo",),
-                  grid=(3, 4), env_kwargs={"max_episode_steps": 10}, cache=str(tmp_path))
+                  grid=(3, 4), env_kwargs={"max_episode_steps": 10}, cache=str(tmp_path), timesteps_recurrent=500)
     assert V.plan_from_args(p.parse_args(plan.argv())) == plan
     env = plan.ids[0]
     cmd = V.train_command(plan, env, "ppo", 1)
@@ -161,6 +161,7 @@ def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
     assert V.train_command(plan, env, "ppo", 1)[-4:] == ["--resume", str(run), "--timesteps", "999"]
     (run / "train.json").write_text("{}")
     assert V.train_command(plan, env, "ppo", 1) is None  # finished: skipped
+    assert (plan.budget("ppo"), plan.budget("recurrent-ppo")) == (999, 500)
     names = [(t.name, t.after) for t in V.tasks(plan)]
     assert names == [("baselines DropPolygon-v0", ()), ("train DropPolygon-v0 ppo s0", ()),
                      ("evaluate DropPolygon-v0 ppo", ("train DropPolygon-v0 ppo s0",))]
