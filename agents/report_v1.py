@@ -23,7 +23,8 @@ FIGURES = ROOT / "docs" / "figures"
 TEMPLATES = Path(__file__).with_name("results_report.md")
 V0_MARKER = "<!-- v0 study (history): python -m agents.results --set v0 -->"
 LABELS = {"random": "random", "best-constant": "best constant", "oracle-constant": "oracle constant (per target)",
-          "open-loop-cma": "open-loop schedule (CMA-ES)", "ppo": "PPO", "recurrent-ppo": "RecurrentPPO"}
+          "open-loop-cma": "open-loop schedule (CMA-ES)", "quench-reenter": "quench and re-enter (feedback)",
+          "ppo": "PPO", "recurrent-ppo": "RecurrentPPO"}
 LEARNERS = ("ppo", "recurrent-ppo")
 
 
@@ -140,6 +141,13 @@ def _baseline_notes(data: dict, T: dict) -> list[str]:
     if "oracle-constant" in pol and pol["oracle-constant"].get("per_goal"):
         per = ", ".join(f"{k} lobes: a′ = {v[0]:.2f}, f′ = {v[1]:.2f}" for k, v in pol["oracle-constant"]["per_goal"].items())
         out += [T["v1-oracle"].format(per_goal=per), ""]
+    if "quench-reenter" in pol:
+        from .baselines import QuenchController
+
+        q = QuenchController({-1: (0.0, 0.0)})
+        out += [T["v1-quench"].format(constant="the oracle's" if "oracle-constant" in pol else "the best",
+                                      patience=q.patience, quench=q.quench, threshold=q.threshold,
+                                      gain=q.min_gain), ""]
     if c:
         out += [T["v1-cma"].format(segments=data["plan"]["segments"], steps=c["segment_steps"],
                                    popsize=data["plan"]["cma_popsize"], episodes=data["plan"]["cma_episodes"],

@@ -153,6 +153,10 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
     c = cached(d / "cma.json", cma)
     schedule = B.SchedulePolicy(np.asarray(c["table"])[None], tuple(c["goals"]), c["segment_steps"], "open-loop-cma")
     cached(d / "eval-open-loop-cma.json", lambda: {**test(schedule), "training_return": c["best_return"]})
+    log(f"{env_id}: quench and re-enter (feedback on the task score)")
+    per_goal = ({int(k): tuple(g["actions"][c]) for k, c in choice.items()} if g["goals_seen"]
+                else {-1: tuple(g["actions"][best])})
+    cached(d / "eval-quench-reenter.json", lambda: test(B.QuenchController(per_goal)))
     log(f"{env_id}: random")
     cached(d / "eval-random.json", lambda: test(B.RandomPolicy()))
 
@@ -286,7 +290,7 @@ def collect(plan: Plan, env_id: str) -> dict:
 
     d = plan.folder / short(env_id)
     policies = {}
-    for name in ("random", "best-constant", "oracle-constant", "open-loop-cma", *plan.learners):
+    for name in ("random", "best-constant", "oracle-constant", "open-loop-cma", "quench-reenter", *plan.learners):
         p = d / f"eval-{name}.json"
         if p.exists():
             r = json.loads(p.read_text())
@@ -360,7 +364,7 @@ def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 1) -> dict:
         grid = n_grid * T / rate[n_grid]
         cma = (plan.cma_episodes + plan.cma_generations * n_cma) * T / rate[n_cma]
         goal = "DropShape" in env_id
-        evals = (3 + goal + len(learners)) * plan.seeds * plan.episodes * T / rate[16]
+        evals = (4 + goal + len(learners)) * plan.seeds * plan.episodes * T / rate[16]
         train_rate, startup = {}, {}
         for algo in learners:
             with tempfile.TemporaryDirectory() as tmp:

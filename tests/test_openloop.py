@@ -90,3 +90,24 @@ def test_schedule_and_constant_baselines_score_on_a_drop_env():
     assert r.policy.segment_steps == 2 and r.best_return >= r.start_return
     out = evaluate(poly, [r.policy], 2, SHORT, time_to_target=True)
     assert len(out["segments"][0]) == 2  # one segment per episode: from the reset
+
+
+def test_quench_controller_holds_what_takes_and_quenches_what_does_not():
+    c = B.QuenchController({2: (0.5, -0.5), 3: (-0.5, 0.5)}, patience=2, quench=2, threshold=0.5, min_gain=0.05)
+    c.start(2)
+    goal = {"desired_goal": np.array([[2.0], [3.0]])}
+    assert c.act(goal, {}).tolist() == [[0.5, -0.5], [-0.5, 0.5]]
+    seen = []
+    for score in ([0.6, 0.0], [0.7, 0.0], [0.7, 0.0], [0.7, 0.0], [0.7, 0.0], [0.7, 0.0]):
+        seen.append(c.act(goal, {"reward_task": np.array(score)})[:, 0].tolist())
+    # member 0 scores: it holds; member 1 never does: after 2 held steps without a gain it
+    # switches the forcing off for 2 steps, then re-enters its constant
+    assert seen == [[0.5, -0.5], [0.5, -1.0], [0.5, -1.0], [0.5, -0.5], [0.5, -0.5], [0.5, -1.0]]
+    g = {"desired_goal": np.array([[2.0], [2.0]])}  # member 1's target switches: it jumps at once
+    assert c.act(g, {"reward_task": np.array([0.7, 0.0])}).tolist() == [[0.5, -0.5], [0.5, -0.5]]
+
+
+def test_quench_controller_scores_on_the_fake_env():
+    c = B.QuenchController({k: tuple(SPOT[k]) for k in GOALS})
+    r = evaluate(FAKE, [c], 2, time_to_target=True)
+    assert [s["time"] for s in r["segments"][0]] == [1.0, 1.0] * 2  # as the oracle: the constants take

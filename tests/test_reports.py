@@ -76,6 +76,7 @@ def _v1_data(env_id="drop_env/DropShape-v1"):
         "open-loop-cma": {"returns": rng.normal(61, 1, (2, 4)).tolist(), "segments": seg(40.0)},
         "ppo": {"returns": rng.normal(70, 1, (2, 4)).tolist(), "segments": seg(20.0)},
         "recurrent-ppo": {"returns": rng.normal(61, 1, (2, 4)).tolist(), "segments": seg(40.0)},
+        "quench-reenter": {"returns": rng.normal(58, 1, (2, 4)).tolist(), "segments": seg(30.0)},
     }
     train = [{"seed": s, "timesteps": 4096, "wall_s": 100.0 + s, "env_steps_per_s": 40.0, "device": "cpu"}
              for s in range(2)]
@@ -108,7 +109,8 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
                   "median / median of the oracle constant (per target)",
                   "| PPO | 8 | 20.0 [20.0, 20.0] | 20.0 [20.0, 20.0] | 0.00 [0.00, 0.00] | 0.50 |",
                   "| random | 8 | not reached | not reached | 1.00 [1.00, 1.00] | — |",
-                  "3 lobes: a′ = 4.00, f′ = 0.80", "for 3 generations from the oracle constant (per target)",
+                  "3 lobes: a′ = 4.00, f′ = 0.80", "| quench and re-enter (feedback) | 8 | 30.0",
+                  "it holds the oracle's constant of the current target; where, after 25 steps", "for 3 generations from the oracle constant (per target)",
                   "| PPO | 2 | 4096 | 100–101 (mean 100) | 40–40 | cpu |",
                   "![learning curves](figures/baselines_v1_DropShape-v1.png)",
                   "PPO hyperparameter search (`python -m agents.search`, `runs/results/search/DropShape-v1-ppo.json`): "
