@@ -53,12 +53,13 @@ class Plan:
     grid: tuple[int, int] = (7, 10)
     grid_episodes: int = 2
     segments: int = 8
-    cma_popsize: int = 8
+    cma_popsize: int = 12
     cma_episodes: int = 2
-    cma_generations: int = 8
+    cma_generations: int = 15
     env_kwargs: dict = field(default_factory=dict)
     cache: str = "runs/results/v1"  # relative paths are from the checkout's root
-    timesteps_recurrent: int | None = None  # RecurrentPPO's budget per run (default: timesteps)
+    # RecurrentPPO's budget per run: its updates cost tens of times PPO's per step on CPU
+    timesteps_recurrent: int | None = 4096
 
     def budget(self, algo: str) -> int:
         """Env steps per training run of ``algo``."""
@@ -71,8 +72,8 @@ class Plan:
                 "--grid", f"{self.grid[0]}x{self.grid[1]}", "--grid-episodes", str(self.grid_episodes),
                 "--segments", str(self.segments), "--cma-popsize", str(self.cma_popsize),
                 "--cma-episodes", str(self.cma_episodes), "--cma-generations", str(self.cma_generations),
-                "--env-kwargs", json.dumps(self.env_kwargs), "--cache", self.cache] + (
-                    ["--timesteps-recurrent", str(self.timesteps_recurrent)] if self.timesteps_recurrent else [])
+                "--env-kwargs", json.dumps(self.env_kwargs), "--cache", self.cache,
+                "--timesteps-recurrent", str(self.timesteps_recurrent or 0)]
 
     @property
     def folder(self) -> Path:
@@ -399,12 +400,12 @@ def plan_from_args(args) -> Plan:
     unknown = set(args.learners) - set(LEARNERS)
     if unknown:
         raise UserError(f"--learners {sorted(unknown)}: choose from {LEARNERS}")
-    if args.timesteps_recurrent is not None and args.timesteps_recurrent < 1:
-        raise UserError(f"--timesteps-recurrent {args.timesteps_recurrent} must be >= 1")
+    if args.timesteps_recurrent < 0:
+        raise UserError(f"--timesteps-recurrent {args.timesteps_recurrent} must be >= 0 (0: as --timesteps)")
     return Plan(tuple(args.ids), args.seeds, args.episodes, args.timesteps, args.jobs, tuple(args.learners),
                 (na, nf), args.grid_episodes, args.segments, args.cma_popsize, args.cma_episodes,
                 args.cma_generations, parse_env_kwargs(args.env_kwargs), _relative(Path(args.cache)),
-                args.timesteps_recurrent)
+                args.timesteps_recurrent or None)
 
 
 def _relative(path: Path) -> str:
@@ -418,8 +419,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ids", nargs="+", default=list(IDS), help="env ids of the v1 study")
     p.add_argument("--learners", nargs="+", default=list(LEARNERS), help="ppo and/or recurrent-ppo")
     p.add_argument("--jobs", type=int, default=plan.jobs, help="tasks (processes) at once")
-    p.add_argument("--timesteps-recurrent", type=int, default=None,
-                   help="RecurrentPPO's env steps per run (default: --timesteps)")
+    p.add_argument("--timesteps-recurrent", type=int, default=plan.timesteps_recurrent,
+                   help="RecurrentPPO's env steps per run (default 4096; 0: as --timesteps)")
     p.add_argument("--grid", default="x".join(map(str, plan.grid)), help="NAxNF constant forcings")
     p.add_argument("--grid-episodes", type=int, default=plan.grid_episodes, help="training episodes per grid cell")
     p.add_argument("--segments", type=int, default=plan.segments, help="segments of an open-loop schedule")

@@ -154,6 +154,8 @@ def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
     plan = V.Plan(ids=("drop_env/DropPolygon-v0",), seeds=2, episodes=3, timesteps=999, learners=("ppo",),
                   grid=(3, 4), env_kwargs={"max_episode_steps": 10}, cache=str(tmp_path), timesteps_recurrent=500)
     assert V.plan_from_args(p.parse_args(plan.argv())) == plan
+    same = V.Plan(ids=plan.ids, cache=str(tmp_path), timesteps_recurrent=None)  # as --timesteps
+    assert V.plan_from_args(p.parse_args(same.argv())) == same and same.budget("recurrent-ppo") == same.timesteps
     env = plan.ids[0]
     cmd = V.train_command(plan, env, "ppo", 1)
     assert cmd[cmd.index("--seed") + 1] == "1" and cmd[cmd.index("--timesteps") + 1] == "999"
