@@ -3,6 +3,7 @@
     python -m agents.results --set v1                  # run what is missing, then the report
     python -m agents.results --set v1 --report-only    # rebuild the report from docs/data/baselines/
     python -m agents.results --set v1 --estimate       # measure steps/s, print the plan's wall time
+    python -m agents.results --set v1 --baselines-only # the baselines alone (what needs no training)
 
 For each id: the baselines (random; the best constant of a grid over the action box, all
 cells in one vector env, chosen on training episodes; on a goal-conditioned id the
@@ -238,48 +239,84 @@ def tasks(plan: Plan) -> list[Task]:
 
 def run_tasks(todo: list[Task], jobs: int, logs: Path) -> list[str]:
     """Run the tasks, ``jobs`` at a time, each when what it waits for is done; the names
-    of those that failed (and of those that waited on them)."""
+    of those that failed (and of those that waited on them). Ctrl-C or SIGTERM stops
+    starting tasks and passes SIGTERM to the running ones (train.py then keeps its last
+    checkpoint, which the next run resumes from), and raises KeyboardInterrupt."""
+    import signal
+
     from tqdm import tqdm
 
     logs.mkdir(parents=True, exist_ok=True)
     done, failed, started = set(), set(), set()
+    running: set[subprocess.Popen] = set()
+    stop = threading.Event()
     lock = threading.Condition()
     bar = tqdm(total=len(todo), desc="v1 study", unit="task", file=sys.stderr)
 
+    def next_task():
+        with lock:
+            while not stop.is_set():
+                pending = [t for t in todo if t.name not in started]
+                if not pending:
+                    return None
+                for t in pending:
+                    if set(t.after) & failed:  # what it needs failed: so does it
+                        started.add(t.name)
+                        failed.add(t.name)
+                        bar.update()
+                ready = [t for t in pending if t.name not in started and set(t.after) <= done]
+                if ready:
+                    started.add(ready[0].name)
+                    return ready[0]
+                lock.wait(1.0)
+        return None
+
     def worker():
-        while True:
-            with lock:
-                while True:
-                    pending = [t for t in todo if t.name not in started]
-                    if not pending:
-                        return
-                    for t in pending:
-                        if set(t.after) & failed:
-                            started.add(t.name)
-                            failed.add(t.name)
-                            bar.update()
-                    ready = [t for t in pending if t.name not in started and set(t.after) <= done]
-                    if ready:
-                        task = ready[0]
-                        started.add(task.name)
-                        break
-                    lock.wait()
+        while (task := next_task()) is not None:
             bar.set_postfix_str(task.name, refresh=True)
             path = logs / (task.name.replace(" ", "_").replace(":", "_") + ".log")
             with open(path, "w") as fh:
-                rc = subprocess.run(task.command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode
+                # its own process group: a Ctrl-C reaches it once, from here, as SIGTERM
+                proc = subprocess.Popen(task.command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT,
+                                        start_new_session=True)
+                with lock:
+                    running.add(proc)
+                rc = proc.wait()
             with lock:
+                running.discard(proc)
                 (done if rc == 0 else failed).add(task.name)
-                if rc != 0:
+                if rc != 0 and not stop.is_set():
                     log(f"{task.name} failed (exit {rc}); its output: {path}")
                 bar.update()
                 lock.notify_all()
 
-    threads = [threading.Thread(target=worker) for _ in range(max(1, jobs))]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    def interrupt(signum=None, frame=None):
+        stop.set()
+        with lock:
+            for proc in running:
+                proc.terminate()
+
+    previous = signal.signal(signal.SIGTERM, lambda s, f: interrupt()) \
+        if threading.current_thread() is threading.main_thread() else None
+    threads = [threading.Thread(target=worker, daemon=True) for _ in range(max(1, jobs))]
+    try:
+        for t in threads:
+            t.start()
+        while any(t.is_alive() for t in threads):
+            for t in threads:
+                t.join(0.5)
+            if stop.is_set():
+                break
+    except KeyboardInterrupt:
+        interrupt()
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    if stop.is_set():
+        for t in threads:
+            t.join()
+        bar.close()
+        raise KeyboardInterrupt
     bar.close()
     return sorted(failed)
 
@@ -430,6 +467,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env-kwargs", default="", help="env keyword arguments for every id (JSON or key=value)")
     p.add_argument("--task", default=None, help=argparse.SUPPRESS)  # one unit of work, run by the study itself
     p.add_argument("--estimate", action="store_true", help="measure steps/s and print the plan's wall time")
+    p.add_argument("--baselines-only", action="store_true", help="run the baselines' tasks only (no training)")
     p.add_argument("--data", default=str(DATA), help="folder of the per-id JSONs")
     p.add_argument("--doc", default=str(ROOT / "docs" / "BASELINES.md"),
                    help="the report (its figures go to figures/ beside it)")
@@ -459,7 +497,13 @@ def main(args) -> int:
         print(report_v1.estimate_text(plan, est))
         return 0
     if not args.report_only:
-        failed = run_tasks(tasks(plan), plan.jobs, plan.folder / "logs")
+        todo = [t for t in tasks(plan) if not args.baselines_only or t.name.startswith("baselines")]
+        try:
+            failed = run_tasks(todo, plan.jobs, plan.folder / "logs")
+        except KeyboardInterrupt:
+            log("stopped; the same command continues where this one stopped (finished work is cached, "
+                "a training resumes from its last checkpoint)")
+            return 130
         data.mkdir(parents=True, exist_ok=True)
         for env_id in plan.ids:
             (data / f"{short(env_id)}.json").write_text(json.dumps(collect(plan, env_id), indent=1))

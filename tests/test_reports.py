@@ -184,3 +184,21 @@ def test_task_runner_waits_for_what_a_task_needs_and_reports_failures(tmp_path):
     failed = run_tasks(todo, 2, tmp_path / "logs")
     assert mark.read_text() == "ab" and failed == ["after-bad", "bad"]
     assert (tmp_path / "logs" / "bad.log").exists()
+
+
+def test_task_runner_stops_on_sigterm_and_stops_its_tasks(tmp_path):
+    import signal
+    import sys
+    import threading
+    import time
+
+    from agents.results_v1 import Task, run_tasks
+
+    mark = tmp_path / "second"
+    slow = [sys.executable, "-c", "import time; time.sleep(30)"]
+    todo = [Task("slow", slow), Task("second", [sys.executable, "-c", f"open({str(mark)!r}, 'w')"], ("slow",))]
+    threading.Timer(1.0, lambda: signal.raise_signal(signal.SIGTERM)).start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        run_tasks(todo, 2, tmp_path / "logs")
+    assert time.perf_counter() - t0 < 10 and not mark.exists()  # the sleep was ended, nothing new started
