@@ -110,6 +110,7 @@ def section(data: dict, T: dict, figures: Path = FIGURES) -> list[str]:
                          figures / f"baselines_v1_{short}.png", T["v1-curves-title"].format(env_id=env_id), refs)
         lines += [T["v1-curves"].format(figure=fig.name), ""]
     lines += _search(data, T)
+    lines += _cost(data, T)
     for name in LEARNERS:
         r = a["policies"].get(name)
         if r is None or ref is None:
@@ -155,6 +156,17 @@ def _baseline_notes(data: dict, T: dict) -> list[str]:
                                    start_return=c["start_return"], best_return=c["best_return"],
                                    simulated=c["episodes_simulated"], seconds=c.get("seconds", float("nan"))), ""]
     return out
+
+
+def _cost(data: dict, T: dict) -> list[str]:
+    """What the id's part of the study cost, from the times its JSON holds."""
+    pol, g, c = data["policies"], data.get("grid") or {}, data.get("cma") or {}
+    evals = sum(p.get("seconds", 0.0) for p in pol.values())
+    base = g.get("seconds", 0.0) + c.get("seconds", 0.0) + sum(p.get("seconds", 0.0) for n, p in pol.items()
+                                                             if n not in LEARNERS)
+    runs = [r for rs in data["training"].values() for r in rs]
+    return [T["v1-cost"].format(base=base / 60, evals=evals / 60, train=sum(r["wall_s"] for r in runs) / 60,
+                                runs=len(runs)), ""]
 
 
 def _search(data: dict, T: dict) -> list[str]:

@@ -112,6 +112,7 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
                   "3 lobes: a′ = 4.00, f′ = 0.80", "| quench and re-enter (feedback) | 8 | 30.0",
                   "it holds the oracle's constant of the current target; where, after 25 steps", "for 3 generations from the oracle constant (per target)",
                   "| PPO | 2 | 4096 | 100–101 (mean 100) | 40–40 | cpu |",
+                  "baselines 5.5 min (grid, CMA-ES and their test evaluations)", "training 6.7 min over 4 runs",
                   "![learning curves](figures/baselines_v1_DropShape-v1.png)",
                   "PPO hyperparameter search (`python -m agents.search`, `runs/results/search/DropShape-v1-ppo.json`): "
                   "3 trials of 15000 env steps (10 min of training)", "10.0 to 30.0; the winner 30.0 with "
