@@ -145,10 +145,11 @@ def _baseline_notes(data: dict, T: dict) -> list[str]:
     if "quench-reenter" in pol:
         from .baselines import QuenchController
 
-        q = QuenchController({-1: (0.0, 0.0)})
+        q, p = QuenchController({-1: (0.0, 0.0)}), pol["quench-reenter"]
+        tried = ", ".join(f"{k}: {v:.1f}" for k, v in (p.get("training_returns") or {}).items()) or "—"
         out += [T["v1-quench"].format(constant="the oracle's" if "oracle-constant" in pol else "the best",
-                                      patience=q.patience, quench=q.quench, threshold=q.threshold,
-                                      gain=q.min_gain), ""]
+                                      patience=p.get("patience", q.patience), quench=q.quench, threshold=q.threshold,
+                                      gain=q.min_gain, tried=tried), ""]
     if c:
         out += [T["v1-cma"].format(segments=data["plan"]["segments"], steps=c["segment_steps"],
                                    popsize=data["plan"]["cma_popsize"], episodes=data["plan"]["cma_episodes"],

@@ -38,6 +38,8 @@ IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape
 LEARNERS = ("ppo", "recurrent-ppo")
 OPEN_LOOP = ("best-constant", "oracle-constant", "open-loop-cma")  # what a learner must beat without feedback
 CURVE_BINS = 20
+QUENCH_PATIENCE = (25, 50, 100)  # the quench controller's patience candidates (steps)
+QUENCH_EPISODES = 4  # training episodes that choose among them
 SEARCH = ROOT / "runs" / "results" / "search"  # where agents.search writes <id>-<algo>.json
 
 
@@ -57,6 +59,9 @@ class Plan:
     cma_popsize: int = 12
     cma_episodes: int = 2
     cma_generations: int = 15
+    # the step size in action units: the tongues are narrow (a step of 0.3 from the best
+    # constant loses most of its return), so CMA-ES searches close to its start
+    cma_sigma: float = 0.05
     env_kwargs: dict = field(default_factory=dict)
     cache: str = "runs/results/v1"  # relative paths are from the checkout's root
     # RecurrentPPO's budget per run: its updates cost tens of times PPO's per step on CPU
@@ -73,6 +78,7 @@ class Plan:
                 "--grid", f"{self.grid[0]}x{self.grid[1]}", "--grid-episodes", str(self.grid_episodes),
                 "--segments", str(self.segments), "--cma-popsize", str(self.cma_popsize),
                 "--cma-episodes", str(self.cma_episodes), "--cma-generations", str(self.cma_generations),
+                "--cma-sigma", str(self.cma_sigma),
                 "--env-kwargs", json.dumps(self.env_kwargs), "--cache", self.cache,
                 "--timesteps-recurrent", str(self.timesteps_recurrent or 0)]
 
@@ -92,18 +98,30 @@ def short(env_id: str) -> str:
     return env_id.split("/")[-1]
 
 
-def cached(path: Path, compute):
-    """The JSON at ``path``, computed (and timed: ``seconds``) when missing."""
+def cached(path: Path, compute, key: dict | None = None):
+    """The JSON at ``path``, computed (and timed: ``seconds``) when missing or made with
+    other settings than ``key`` (the knobs it depends on, stored with it)."""
+    key = None if key is None else json.loads(json.dumps(key))  # as it reads back: lists, not tuples
     if path.exists():
-        return json.loads(path.read_text())
+        value = json.loads(path.read_text())
+        if key is None or value.get("key") == key:
+            return value
+        log(f"{path.name} was made with {value.get('key')}; recomputing it for {key}")
     t0 = time.perf_counter()
     value = compute()
     value["seconds"] = time.perf_counter() - t0
+    value["key"] = key
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(value, indent=1))
     tmp.replace(path)
     return value
+
+
+def baseline_key(plan: Plan) -> dict:
+    """The knobs the baselines' results depend on (a change recomputes them all: minutes)."""
+    return {k: v for k, v in asdict(plan).items()
+            if k not in ("ids", "timesteps", "timesteps_recurrent", "jobs", "learners", "cache")}
 
 
 # -- the baselines of one id ------------------------------------------------------------
@@ -117,6 +135,7 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
 
     d = plan.folder / short(env_id)
     kw = plan.env_kwargs
+    key = baseline_key(plan)
     test = lambda pol: evaluate(env_id, [pol] * plan.seeds, plan.episodes, kw, progress,  # noqa: E731
                                 time_to_target=True)
     log(f"{env_id}: grid of constant forcings on training episodes")
@@ -127,12 +146,12 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
                 "returns": g.returns.tolist(), "goals_seen": list(g.goals_seen),
                 "goal_scores": {str(k): v.tolist() for k, v in g.goal_scores.items()}}
 
-    g = cached(d / "grid.json", grid)
+    g = cached(d / "grid.json", grid, key)
     mean = np.mean(g["returns"], axis=1)
     best = int(np.argmax(mean))
     constant = B.SchedulePolicy.constant(g["actions"][best], "best-constant", tuple(g["forcing"][best]))
     log(f"{env_id}: best constant a′ = {g['forcing'][best][0]:.2f}, f′ = {g['forcing'][best][1]:.2f}")
-    cached(d / "eval-best-constant.json", lambda: {**test(constant), "training_return": float(mean[best])})
+    cached(d / "eval-best-constant.json", lambda: {**test(constant), "training_return": float(mean[best])}, key)
     start = constant
     if g["goals_seen"]:
         choice = {int(k): int(np.argmax(g["goal_scores"][str(k)])) for k in g["goals_seen"]}
@@ -140,27 +159,38 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
         log(f"{env_id}: the oracle constant of each target " + ", ".join(
             f"{k}: a′ = {g['forcing'][c][0]:.2f}, f′ = {g['forcing'][c][1]:.2f}" for k, c in choice.items()))
         cached(d / "eval-oracle-constant.json",
-               lambda: {**test(oracle), "per_goal": {str(k): g["forcing"][c] for k, c in choice.items()}})
+               lambda: {**test(oracle), "per_goal": {str(k): g["forcing"][c] for k, c in choice.items()}}, key)
         start = oracle
     log(f"{env_id}: CMA-ES over {plan.segments}-segment schedules")
 
     def cma():
         r = optimise(env_id, start, plan.segments, kw, plan.cma_popsize, plan.cma_episodes, plan.cma_generations,
-                     progress=progress)
+                     plan.cma_sigma, progress=progress)
         return {"table": r.policy.table[0].tolist(), "goals": list(r.policy.goals),
                 "segment_steps": r.policy.segment_steps, "best_return": r.best_return,
                 "start": start.name, "start_return": r.start_return, "history": r.history,
                 "episodes_simulated": r.evaluations}
 
-    c = cached(d / "cma.json", cma)
+    c = cached(d / "cma.json", cma, key)
     schedule = B.SchedulePolicy(np.asarray(c["table"])[None], tuple(c["goals"]), c["segment_steps"], "open-loop-cma")
-    cached(d / "eval-open-loop-cma.json", lambda: {**test(schedule), "training_return": c["best_return"]})
+    cached(d / "eval-open-loop-cma.json", lambda: {**test(schedule), "training_return": c["best_return"]}, key)
     log(f"{env_id}: quench and re-enter (feedback on the task score)")
     per_goal = ({int(k): tuple(g["actions"][c]) for k, c in choice.items()} if g["goals_seen"]
                 else {-1: tuple(g["actions"][best])})
-    cached(d / "eval-quench-reenter.json", lambda: test(B.QuenchController(per_goal)))
+
+    def quench():
+        # its patience (steps before it gives up on a constant) chosen on training episodes
+        from .rollouts import run_episodes
+
+        scores = {p: float(np.mean(run_episodes(env_id, B.QuenchController(per_goal, patience=p), QUENCH_EPISODES,
+                                                0, kw).returns)) for p in QUENCH_PATIENCE}
+        chosen = max(scores, key=scores.get)
+        return {**test(B.QuenchController(per_goal, patience=chosen)), "patience": chosen,
+                "training_returns": {str(k): v for k, v in scores.items()}}
+
+    cached(d / "eval-quench-reenter.json", quench, key)
     log(f"{env_id}: random")
-    cached(d / "eval-random.json", lambda: test(B.RandomPolicy()))
+    cached(d / "eval-random.json", lambda: test(B.RandomPolicy()), key)
 
 
 # -- the learners -----------------------------------------------------------------------
@@ -207,7 +237,8 @@ def evaluate_learner(plan: Plan, env_id: str, algo: str, progress: bool = True) 
         r["policy"], r["models"] = algo, [str(m.relative_to(plan.folder)) for m in models]
         return r
 
-    cached(plan.folder / short(env_id) / f"eval-{algo}.json", run)
+    cached(plan.folder / short(env_id) / f"eval-{algo}.json", run,
+           {"seeds": plan.seeds, "episodes": plan.episodes, "timesteps": plan.budget(algo), "env_kwargs": plan.env_kwargs})
 
 
 # -- the task runner --------------------------------------------------------------------
@@ -333,7 +364,8 @@ def collect(plan: Plan, env_id: str) -> dict:
         if p.exists():
             r = json.loads(p.read_text())
             policies[name] = {k: r[k] for k in ("returns", "segments", "seconds", "forcing", "per_goal",
-                                                "training_return", "models", "blow_ups") if k in r}
+                                                "training_return", "training_returns", "patience", "models",
+                                                "blow_ups") if k in r}
     training, curves = {}, {}
     for algo in plan.learners:
         runs = [run_dir(plan, env_id, algo, s) for s in range(plan.seeds)]
@@ -439,10 +471,14 @@ def plan_from_args(args) -> Plan:
         raise UserError(f"--learners {sorted(unknown)}: choose from {LEARNERS}")
     if args.timesteps_recurrent < 0:
         raise UserError(f"--timesteps-recurrent {args.timesteps_recurrent} must be >= 0 (0: as --timesteps)")
-    return Plan(tuple(args.ids), args.seeds, args.episodes, args.timesteps, args.jobs, tuple(args.learners),
-                (na, nf), args.grid_episodes, args.segments, args.cma_popsize, args.cma_episodes,
-                args.cma_generations, parse_env_kwargs(args.env_kwargs), _relative(Path(args.cache)),
-                args.timesteps_recurrent or None)
+    if not 0 < args.cma_sigma <= 2:
+        raise UserError(f"--cma-sigma {args.cma_sigma} must lie in (0, 2] (action units)")
+    return Plan(ids=tuple(args.ids), seeds=args.seeds, episodes=args.episodes, timesteps=args.timesteps,
+                jobs=args.jobs, learners=tuple(args.learners), grid=(na, nf), grid_episodes=args.grid_episodes,
+                segments=args.segments, cma_popsize=args.cma_popsize, cma_episodes=args.cma_episodes,
+                cma_generations=args.cma_generations, cma_sigma=args.cma_sigma,
+                env_kwargs=parse_env_kwargs(args.env_kwargs), cache=_relative(Path(args.cache)),
+                timesteps_recurrent=args.timesteps_recurrent or None)
 
 
 def _relative(path: Path) -> str:
@@ -464,6 +500,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cma-popsize", type=int, default=plan.cma_popsize, help="CMA-ES population")
     p.add_argument("--cma-episodes", type=int, default=plan.cma_episodes, help="training episodes per candidate")
     p.add_argument("--cma-generations", type=int, default=plan.cma_generations, help="CMA-ES generations")
+    p.add_argument("--cma-sigma", type=float, default=plan.cma_sigma, help="CMA-ES initial step (action units)")
     p.add_argument("--env-kwargs", default="", help="env keyword arguments for every id (JSON or key=value)")
     p.add_argument("--task", default=None, help=argparse.SUPPRESS)  # one unit of work, run by the study itself
     p.add_argument("--estimate", action="store_true", help="measure steps/s and print the plan's wall time")

@@ -76,7 +76,8 @@ def _v1_data(env_id="drop_env/DropShape-v1"):
         "open-loop-cma": {"returns": rng.normal(61, 1, (2, 4)).tolist(), "segments": seg(40.0)},
         "ppo": {"returns": rng.normal(70, 1, (2, 4)).tolist(), "segments": seg(20.0)},
         "recurrent-ppo": {"returns": rng.normal(61, 1, (2, 4)).tolist(), "segments": seg(40.0)},
-        "quench-reenter": {"returns": rng.normal(58, 1, (2, 4)).tolist(), "segments": seg(30.0)},
+        "quench-reenter": {"returns": rng.normal(58, 1, (2, 4)).tolist(), "segments": seg(30.0), "patience": 50,
+                           "training_returns": {"25": 50.0, "50": 57.5, "100": 55.0}},
     }
     train = [{"seed": s, "timesteps": 4096, "wall_s": 100.0 + s, "env_steps_per_s": 40.0, "device": "cpu"}
              for s in range(2)]
@@ -110,7 +111,8 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
                   "| PPO | 8 | 20.0 [20.0, 20.0] | 20.0 [20.0, 20.0] | 0.00 [0.00, 0.00] | 0.50 |",
                   "| random | 8 | not reached | not reached | 1.00 [1.00, 1.00] | — |",
                   "3 lobes: a′ = 4.00, f′ = 0.80", "| quench and re-enter (feedback) | 8 | 30.0",
-                  "it holds the oracle's constant of the current target; where, after 25 steps", "for 3 generations from the oracle constant (per target)",
+                  "it holds the oracle's constant of the current target; where, after 50 steps",
+                  "(mean return by patience: 25: 50.0, 50: 57.5, 100: 55.0)", "for 3 generations from the oracle constant (per target)",
                   "| PPO | 2 | 4096 | 100–101 (mean 100) | 40–40 | cpu |",
                   "baselines 5.5 min (grid, CMA-ES and their test evaluations)", "training 6.7 min over 4 runs",
                   "![learning curves](figures/baselines_v1_DropShape-v1.png)",
@@ -203,3 +205,14 @@ def test_task_runner_stops_on_sigterm_and_stops_its_tasks(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_tasks(todo, 2, tmp_path / "logs")
     assert time.perf_counter() - t0 < 10 and not mark.exists()  # the sleep was ended, nothing new started
+
+
+def test_a_cached_result_is_recomputed_when_its_settings_change(tmp_path):
+    from agents.results_v1 import cached
+
+    calls = []
+    compute = lambda: calls.append(1) or {"value": len(calls)}  # noqa: E731
+    key = {"grid": (7, 10), "cma_sigma": 0.05}
+    assert cached(tmp_path / "x.json", compute, key)["value"] == 1
+    assert cached(tmp_path / "x.json", compute, dict(key))["value"] == 1  # tuples read back as lists: the same
+    assert cached(tmp_path / "x.json", compute, {**key, "cma_sigma": 0.3})["value"] == 2
