@@ -118,10 +118,15 @@ def cached(path: Path, compute, key: dict | None = None):
     return value
 
 
-def baseline_key(plan: Plan) -> dict:
-    """The knobs the baselines' results depend on (a change recomputes them all: minutes)."""
-    return {k: v for k, v in asdict(plan).items()
-            if k not in ("ids", "timesteps", "timesteps_recurrent", "jobs", "learners", "cache")}
+def baseline_keys(plan: Plan) -> dict[str, dict]:
+    """The knobs each baseline result depends on: ``grid`` (the grid search), ``test``
+    (a test evaluation), ``cma`` (the CMA-ES search), ``cma-test`` (its evaluation)."""
+    grid = {"grid": list(plan.grid), "grid_episodes": plan.grid_episodes, "env_kwargs": plan.env_kwargs}
+    test = {**grid, "seeds": plan.seeds, "episodes": plan.episodes}
+    cma = {**grid, "segments": plan.segments, "cma_popsize": plan.cma_popsize, "cma_episodes": plan.cma_episodes,
+           "cma_generations": plan.cma_generations, "cma_sigma": plan.cma_sigma}
+    return {"grid": grid, "test": test, "cma": cma, "cma-test": {**cma, **test},
+            "quench": {**test, "patience": list(QUENCH_PATIENCE), "quench_episodes": QUENCH_EPISODES}}
 
 
 # -- the baselines of one id ------------------------------------------------------------
@@ -135,7 +140,7 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
 
     d = plan.folder / short(env_id)
     kw = plan.env_kwargs
-    key = baseline_key(plan)
+    key = baseline_keys(plan)
     test = lambda pol: evaluate(env_id, [pol] * plan.seeds, plan.episodes, kw, progress,  # noqa: E731
                                 time_to_target=True)
     log(f"{env_id}: grid of constant forcings on training episodes")
@@ -146,12 +151,12 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
                 "returns": g.returns.tolist(), "goals_seen": list(g.goals_seen),
                 "goal_scores": {str(k): v.tolist() for k, v in g.goal_scores.items()}}
 
-    g = cached(d / "grid.json", grid, key)
+    g = cached(d / "grid.json", grid, key["grid"])
     mean = np.mean(g["returns"], axis=1)
     best = int(np.argmax(mean))
     constant = B.SchedulePolicy.constant(g["actions"][best], "best-constant", tuple(g["forcing"][best]))
     log(f"{env_id}: best constant a′ = {g['forcing'][best][0]:.2f}, f′ = {g['forcing'][best][1]:.2f}")
-    cached(d / "eval-best-constant.json", lambda: {**test(constant), "training_return": float(mean[best])}, key)
+    cached(d / "eval-best-constant.json", lambda: {**test(constant), "training_return": float(mean[best])}, key["test"])
     start = constant
     if g["goals_seen"]:
         choice = {int(k): int(np.argmax(g["goal_scores"][str(k)])) for k in g["goals_seen"]}
@@ -159,7 +164,7 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
         log(f"{env_id}: the oracle constant of each target " + ", ".join(
             f"{k}: a′ = {g['forcing'][c][0]:.2f}, f′ = {g['forcing'][c][1]:.2f}" for k, c in choice.items()))
         cached(d / "eval-oracle-constant.json",
-               lambda: {**test(oracle), "per_goal": {str(k): g["forcing"][c] for k, c in choice.items()}}, key)
+               lambda: {**test(oracle), "per_goal": {str(k): g["forcing"][c] for k, c in choice.items()}}, key["test"])
         start = oracle
     log(f"{env_id}: CMA-ES over {plan.segments}-segment schedules")
 
@@ -171,9 +176,9 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
                 "start": start.name, "start_return": r.start_return, "history": r.history,
                 "episodes_simulated": r.evaluations}
 
-    c = cached(d / "cma.json", cma, key)
+    c = cached(d / "cma.json", cma, key["cma"])
     schedule = B.SchedulePolicy(np.asarray(c["table"])[None], tuple(c["goals"]), c["segment_steps"], "open-loop-cma")
-    cached(d / "eval-open-loop-cma.json", lambda: {**test(schedule), "training_return": c["best_return"]}, key)
+    cached(d / "eval-open-loop-cma.json", lambda: {**test(schedule), "training_return": c["best_return"]}, key["cma-test"])
     log(f"{env_id}: quench and re-enter (feedback on the task score)")
     per_goal = ({int(k): tuple(g["actions"][c]) for k, c in choice.items()} if g["goals_seen"]
                 else {-1: tuple(g["actions"][best])})
@@ -188,9 +193,9 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
         return {**test(B.QuenchController(per_goal, patience=chosen)), "patience": chosen,
                 "training_returns": {str(k): v for k, v in scores.items()}}
 
-    cached(d / "eval-quench-reenter.json", quench, key)
+    cached(d / "eval-quench-reenter.json", quench, key["quench"])
     log(f"{env_id}: random")
-    cached(d / "eval-random.json", lambda: test(B.RandomPolicy()), key)
+    cached(d / "eval-random.json", lambda: test(B.RandomPolicy()), key["test"])
 
 
 # -- the learners -----------------------------------------------------------------------
