@@ -220,8 +220,9 @@ def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | 
     cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress"]
     if (d / "config.yaml").exists():
         return cmd + ["--resume", str(d), "--timesteps", str(plan.budget(algo))]
+    # the study scores every run itself; a train.py with --algo may skip its own test evaluation
     cmd += ["--env", env_id, "--seed", str(seed), "--out", str(d), "--timesteps", str(plan.budget(algo)),
-            "--eval-episodes", "1"]
+            "--eval-episodes", "0" if train_supports_algo() else "1"]
     if plan.env_kwargs:
         cmd += ["--env-kwargs", json.dumps(plan.env_kwargs)]
     if algo != "ppo":
