@@ -166,8 +166,14 @@ def _cost(data: dict, T: dict) -> list[str]:
     base = g.get("seconds", 0.0) + c.get("seconds", 0.0) + sum(p.get("seconds", 0.0) for n, p in pol.items()
                                                              if n not in LEARNERS)
     runs = [r for rs in data["training"].values() for r in rs]
+    m = data.get("machine") or {}
+    # the load average (1 min) before and after each baseline piece, else over the whole run
+    loads = [v for x in [g, c, *pol.values()] for v in (x.get("load") or [])]
+    loads = loads or [v for v in (m.get("load_at_start"), m.get("load_at_end")) if v is not None]
+    span = f"load average {min(loads):.1f}–{max(loads):.1f}" if loads else "load not recorded"
+    where = f"{m.get('cpus', '?')} CPU cores shared with other jobs, {span}"
     return [T["v1-cost"].format(base=base / 60, evals=evals / 60, train=sum(r["wall_s"] for r in runs) / 60,
-                                runs=len(runs)), ""]
+                                runs=len(runs), machine=where), ""]
 
 
 def _search(data: dict, T: dict) -> list[str]:

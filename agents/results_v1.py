@@ -107,9 +107,12 @@ def cached(path: Path, compute, key: dict | None = None):
         if key is None or value.get("key") == key:
             return value
         log(f"{path.name} was made with {value.get('key')}; recomputing it for {key}")
-    t0 = time.perf_counter()
+    import os
+
+    t0, load = time.perf_counter(), os.getloadavg()[0]
     value = compute()
     value["seconds"] = time.perf_counter() - t0
+    value["load"] = [load, os.getloadavg()[0]]  # the machine's load average (1 min) before and after
     value["key"] = key
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -359,7 +362,17 @@ def run_tasks(todo: list[Task], jobs: int, logs: Path) -> list[str]:
 
 
 # -- the data of one id -----------------------------------------------------------------
-def collect(plan: Plan, env_id: str) -> dict:
+def machine(load_at_start: float | None = None) -> dict:
+    """What the times were measured on: the CPU count and the load averages (1 min) at the
+    start of the run and now (other jobs share the machine)."""
+    import os
+    import platform
+
+    return {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+            "load_at_start": load_at_start, "load_at_end": os.getloadavg()[0]}
+
+
+def collect(plan: Plan, env_id: str, load_at_start: float | None = None) -> dict:
     """Everything the report of ``env_id`` shows, from the cache, as one JSON-able dict."""
     from .ppo import read_episodes
 
@@ -369,7 +382,7 @@ def collect(plan: Plan, env_id: str) -> dict:
         p = d / f"eval-{name}.json"
         if p.exists():
             r = json.loads(p.read_text())
-            policies[name] = {k: r[k] for k in ("returns", "segments", "seconds", "forcing", "per_goal",
+            policies[name] = {k: r[k] for k in ("returns", "segments", "seconds", "load", "forcing", "per_goal",
                                                 "training_return", "training_returns", "patience", "models",
                                                 "blow_ups") if k in r}
     training, curves = {}, {}
@@ -394,10 +407,11 @@ def collect(plan: Plan, env_id: str) -> dict:
     return {"env": env_id, "command": plan.command(), "plan": asdict(plan),
             "test_seeds": "member e of seed s: 1000000 + 1000 s + e", "policies": policies,
             "training": training, "curves": curves, "search": search,
-            "grid": {k: extra["grid"][k] for k in ("a", "f", "returns", "goals_seen", "seconds")} if "grid" in extra
+            "grid": {k: extra["grid"][k] for k in ("a", "f", "returns", "goals_seen", "seconds", "load")
+                     if k in extra["grid"]} if "grid" in extra
             else None,
             "cma": {k: v for k, v in extra["cma"].items() if k != "table"} if "cma" in extra else None,
-            "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+            "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(load_at_start)}
 
 
 def binned_curves(runs: list[list[dict]], bins: int = CURVE_BINS) -> dict:
@@ -540,6 +554,9 @@ def main(args) -> int:
         print(report_v1.estimate_text(plan, est))
         return 0
     if not args.report_only:
+        import os
+
+        load = os.getloadavg()[0]
         todo = [t for t in tasks(plan) if not args.baselines_only or t.name.startswith("baselines")]
         try:
             failed = run_tasks(todo, plan.jobs, plan.folder / "logs")
@@ -549,7 +566,7 @@ def main(args) -> int:
             return 130
         data.mkdir(parents=True, exist_ok=True)
         for env_id in plan.ids:
-            (data / f"{short(env_id)}.json").write_text(json.dumps(collect(plan, env_id), indent=1))
+            (data / f"{short(env_id)}.json").write_text(json.dumps(collect(plan, env_id, load), indent=1))
         if failed:
             log(f"failed: {', '.join(failed)} (rerun the same command to retry them)")
     doc = Path(args.doc)

@@ -85,6 +85,7 @@ def _v1_data(env_id="drop_env/DropShape-v1"):
     data = {"env": env_id, "command": plan.command(), "plan": json.loads(json.dumps(V.asdict(plan))),
             "policies": policies, "training": {"ppo": train, "recurrent-ppo": train},
             "curves": {"ppo": curve, "recurrent-ppo": curve}, "written": "2026-12-15 09:00 UTC",
+            "machine": {"cpus": 2, "load_at_start": 3.04, "load_at_end": 4.5},
             "search": {"ppo": {"file": "runs/results/search/DropShape-v1-ppo.json", "trials": 3, "timesteps": 15000,
                                "scores": [10.0, 30.0, 20.0], "wall_s": 600.0,
                                "winner": {"score": 30.0, "params": {"learning_rate": 0.00123456, "gamma": 0.98}}}},
@@ -114,7 +115,8 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
                   "it holds the oracle's constant of the current target; where, after 50 steps",
                   "(mean return by patience: 25: 50.0, 50: 57.5, 100: 55.0)", "for 3 generations from the oracle constant (per target)",
                   "| PPO | 2 | 4096 | 100–101 (mean 100) | 40–40 | cpu |",
-                  "baselines 5.5 min (grid, CMA-ES and their test evaluations)", "training 6.7 min over 4 runs",
+                  "baselines 5.5 min (grid, CMA-ES and their test evaluations)",
+                  "Cost (2 CPU cores shared with other jobs, load average 3.0–4.5;", "training 6.7 min over 4 runs",
                   "![learning curves](figures/baselines_v1_DropShape-v1.png)",
                   "PPO hyperparameter search (`python -m agents.search`, `runs/results/search/DropShape-v1-ppo.json`): "
                   "3 trials of 15000 env steps (10 min of training)", "10.0 to 30.0; the winner 30.0 with "
