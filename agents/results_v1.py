@@ -1,7 +1,7 @@
 """The v1 study behind docs/BASELINES.md: baselines, learners, statistics, one JSON per id.
 
     python -m agents.results --set v1                  # run what is missing, then the report
-    python -m agents.results --set v1 --report-only    # rebuild the report from docs/data/baselines/
+    python -m agents.results --set v1 --report-only    # rebuild the data and report from the cache
     python -m agents.results --set v1 --estimate       # measure steps/s, print the plan's wall time
     python -m agents.results --set v1 --baselines-only # the baselines alone (what needs no training)
 
@@ -17,8 +17,9 @@ a training run a train.py folder; a rerun skips what is finished and resumes a t
 that was killed. ``--jobs`` runs that many tasks (each a subprocess, its output in
 ``<cache>/logs/``) at once. Everything the report shows is then written to
 ``docs/data/baselines/<id>.json`` (per-episode returns, per-segment times to target,
-training times, binned learning curves, the command), from which ``--report-only``
-rebuilds the report without the cache.
+training times, binned learning curves, the command). ``--report-only`` runs nothing: it
+rewrites those JSONs from the cache where there is one, and the report from the JSONs
+(so without the cache it rebuilds the report from the JSONs alone).
 """
 from __future__ import annotations
 
@@ -564,12 +565,16 @@ def main(args) -> int:
             log("stopped; the same command continues where this one stopped (finished work is cached, "
                 "a training resumes from its last checkpoint)")
             return 130
-        data.mkdir(parents=True, exist_ok=True)
-        for env_id in plan.ids:
-            (data / f"{short(env_id)}.json").write_text(json.dumps(collect(plan, env_id, load), indent=1))
         if failed:
             log(f"failed: {', '.join(failed)} (rerun the same command to retry them)")
+    else:
+        load, failed = None, []
+    # the per-id data from the cache where there is one (else the JSONs stay as they are)
+    data.mkdir(parents=True, exist_ok=True)
+    for env_id in plan.ids:
+        if (plan.folder / short(env_id)).is_dir():
+            (data / f"{short(env_id)}.json").write_text(json.dumps(collect(plan, env_id, load), indent=1))
     doc = Path(args.doc)
     report_v1.write(data, plan.ids, doc, doc.parent / "figures")
     log(f"wrote {doc}")
-    return 1 if not args.report_only and failed else 0
+    return 1 if failed else 0

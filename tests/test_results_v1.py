@@ -3,6 +3,8 @@ and the report written, and a rerun that finds everything cached (slow: ~1.5 min
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -35,6 +37,11 @@ def test_v1_study_runs_caches_and_rebuilds_its_report(tmp_path):
     # a rerun trains nothing; --report-only rebuilds the same document from the JSON
     rerun = subprocess.run(args, cwd=ROOT, check=True, capture_output=True, text=True)
     assert "train DropPolygon" not in rerun.stderr
-    doc = (tmp_path / "docs" / "BASELINES.md").read_text()  # the same but for the minute it was written
+    same = lambda text: re.sub(r"data written [^)]*\)", "", text)  # noqa: E731  (but for the minute)
+    assert same((tmp_path / "docs" / "BASELINES.md").read_text()) == same(doc)
     subprocess.run(args + ["--report-only"], cwd=ROOT, check=True, capture_output=True)
-    assert (tmp_path / "docs" / "BASELINES.md").read_text() == doc
+    assert same((tmp_path / "docs" / "BASELINES.md").read_text()) == same(doc)
+    # without the cache, from the JSON alone
+    shutil.rmtree(tmp_path / "cache")
+    subprocess.run(args + ["--report-only"], cwd=ROOT, check=True, capture_output=True)
+    assert same((tmp_path / "docs" / "BASELINES.md").read_text()) == same(doc)
