@@ -213,6 +213,13 @@ def estimate_text(plan, est: dict) -> str:
 def render(data_dir: Path, ids, figures: Path = FIGURES) -> str:
     T = templates()
     lines = [T["v1-header"], ""]
+    est = Path(data_dir) / "estimate.json"
+    if est.exists():
+        e = json.loads(est.read_text())
+        m = e["machine"]
+        lines += [T["v1-estimate"].format(command=e["command"], written=e["written"], cpus=m["cpus"],
+                                          load0=m["load_at_start"], load1=m["load_at_end"],
+                                          text="\n".join(f"- {row}" for row in e["text"].splitlines())), ""]
     for env_id in ids:
         p = Path(data_dir) / f"{env_id.split('/')[-1]}.json"
         if p.exists():

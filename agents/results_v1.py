@@ -550,9 +550,17 @@ def main(args) -> int:
             evaluate_learner(plan, env_id, algo)
         return 0
     if args.estimate:
+        import os
+
+        load = os.getloadavg()[0]
         est = estimate(plan)
+        text = report_v1.estimate_text(plan, est)
         print(json.dumps(est, indent=1))
-        print(report_v1.estimate_text(plan, est))
+        print(text)
+        data.mkdir(parents=True, exist_ok=True)
+        (data / "estimate.json").write_text(json.dumps(
+            {"command": plan.command() + " --estimate", "plan": asdict(plan), "measured": est, "text": text,
+             "machine": machine(load), "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, indent=1))
         return 0
     if not args.report_only:
         import os

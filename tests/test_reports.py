@@ -104,9 +104,15 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
 
     data = _v1_data()
     (tmp_path / "DropShape-v1.json").write_text(json.dumps(data))
+    (tmp_path / "estimate.json").write_text(json.dumps({
+        "command": "python -m agents.results --set v1 --estimate", "written": "2026-12-15 09:50 UTC",
+        "machine": {"cpus": 2, "load_at_start": 3.0, "load_at_end": 4.0}, "text": "row one\ntotal 76 min"}))
     text = report_v1.render(tmp_path, ["drop_env/DropShape-v1", "drop_env/DropLocking-v1"], tmp_path / "fig")
     assert "{" not in text.replace(data["command"], "") and "<!--" not in text
     for piece in ("## drop_env/DropShape-v1", "P(improvement) over open-loop schedule (CMA-ES)",
+                  "**What the study costs.** `python -m agents.results --set v1 --estimate` (2026-12-15 09:50 UTC; "
+                  "2 CPU cores shared with other jobs, load average 3.0 at the start and 4.0 at the end)",
+                  "- row one\n- total 76 min",
                   "| PPO | 70.", "| open-loop schedule (CMA-ES) |", "(the reference)",
                   "median / median of the oracle constant (per target)",
                   "| PPO | 8 | 20.0 [20.0, 20.0] | 20.0 [20.0, 20.0] | 0.00 [0.00, 0.00] | 0.50 |",
