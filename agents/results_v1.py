@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shlex
 import subprocess
 import sys
@@ -427,7 +428,7 @@ def binned_curves(runs: list[list[dict]], bins: int = CURVE_BINS) -> dict:
 
 
 # -- the plan's cost --------------------------------------------------------------------
-def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 1) -> dict:
+def estimate(plan: Plan, probe_steps: int = 10, probe_rollouts: int = 1) -> dict:
     """Wall time of the plan on this machine: env steps/s measured now at the batch sizes
     the plan uses, and each learner's training steps/s (env and updates) from a train.py
     run of ``probe_rollouts`` rollouts (its wall time in train.json, which counts the
@@ -448,9 +449,12 @@ def estimate(plan: Plan, probe_steps: int = 3, probe_rollouts: int = 1) -> dict:
         for n in sorted({16, plan.cma_popsize * plan.cma_episodes, n_grid}):
             kw = {**plan.env_kwargs, "max_episode_steps": probe_steps}
             run_episodes(env_id, B.RandomPolicy(), n, 0, kw)  # compiles, warms up
-            t0 = time.perf_counter()
-            run_episodes(env_id, B.RandomPolicy(), n, 0, kw)
-            rate[n] = n * probe_steps / (time.perf_counter() - t0)
+            best = math.inf
+            for _ in range(2):  # the faster of two: other jobs share the machine
+                t0 = time.perf_counter()
+                run_episodes(env_id, B.ConstantPolicy((0.0, 0.0)), n, 0, kw)
+                best = min(best, time.perf_counter() - t0)
+            rate[n] = n * probe_steps / best
         n_cma = plan.cma_popsize * plan.cma_episodes
         grid = n_grid * T / rate[n_grid]
         cma = (plan.cma_episodes + plan.cma_generations * n_cma) * T / rate[n_cma]
