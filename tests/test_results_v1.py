@@ -26,7 +26,7 @@ def test_v1_study_runs_caches_and_rebuilds_its_report(tmp_path):
             "--doc", str(tmp_path / "docs" / "BASELINES.md")]
     subprocess.run(args, cwd=ROOT, check=True, capture_output=True)
     data = json.loads((tmp_path / "data" / "DropPolygon-v0.json").read_text())
-    assert sorted(data["policies"]) == ["best-constant", "open-loop-cma", "ppo", "random"]
+    assert sorted(data["policies"]) == ["best-constant", "open-loop-cma", "ppo", "quench-reenter", "random"]
     for p in data["policies"].values():
         assert len(p["returns"]) == 2 and len(p["returns"][0]) == 2 and len(p["segments"][0]) == 2
     assert [r["seed"] for r in data["training"]["ppo"]] == [0, 1] and data["curves"]["ppo"]["returns"]
