@@ -1,13 +1,18 @@
 """Env steps per second, single and vector (n = 16, 64), against the raw kernel.
 
     python benchmarks/bench_env.py [--steps 40] [--repeats 3] [--id drop_env/DropPolygon-v0]
+    python benchmarks/bench_env.py --id drop_env/DropPolygon-v1   # and its v0 in the same run
 
 For each batch size the env is stepped ``--steps`` times with random actions, and the
 raw kernel (the env's own scene and kernel, so the same substeps and records) advances
 the same batch over the same simulated time with the same (a′, f′), one call per
 control interval. The env layer's overhead is (t_env − t_kernel) / t_kernel. Runs of
 env and kernel alternate and the fastest of ``--repeats`` counts, so a neighbour's load
-on a shared machine biases neither side. Last line: JSON with the headline figures.
+on a shared machine biases neither side. Every row also gives simulated time units per
+second (member steps/s times the control interval). For a v1 id the v0 id of its task
+(DropPolygon-v0 for DropShape-v1) is timed in the same run at n = 1 and 64, and the JSON
+adds ``v1_over_v0_sim_time_rate`` (n = 64) and ``v1_over_v0_sim_time_rate_single``.
+Last line: JSON with the headline figures.
 """
 from __future__ import annotations
 
@@ -53,9 +58,26 @@ def bench(env_id: str, n: int, steps: int, repeats: int) -> dict:
         t_env.append(time_env(env, actions, n > 1))
         t_kernel.append(time_kernel(core, actions))
     te, tk = min(t_env), min(t_kernel)
+    interval = core.config.n_substeps * core.config.dt
     return {"n": n, "env_steps_per_s": n * steps / te, "kernel_steps_per_s": n * steps / tk,
             "substeps_per_s": n * steps * core.config.n_substeps / te,
+            "sim_time_per_s": n * steps * interval / te, "interval": interval, "n_substeps": core.config.n_substeps,
             "overhead_fraction": (te - tk) / tk}
+
+
+V0_OF = {"drop_env/DropPolygon-v1": "drop_env/DropPolygon-v0", "drop_env/DropLocking-v1": "drop_env/DropLocking-v0",
+         "drop_env/DropShape-v1": "drop_env/DropPolygon-v0"}
+
+
+def table(env_id: str, rows: list[dict], steps: int, repeats: int) -> None:
+    r0 = rows[0]
+    print(f"\n{env_id}, default keywords (control interval {r0['interval']:g} = {r0['n_substeps']} substeps), "
+          f"{steps} steps, best of {repeats}\n")
+    print("| n | env steps/s | sim time units/s | kernel intervals/s | member-substeps/s (env) | env overhead |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['n']} | {r['env_steps_per_s']:.1f} | {r['sim_time_per_s']:.1f} | {r['kernel_steps_per_s']:.1f} | "
+              f"{r['substeps_per_s']:.3g} | {100 * r['overhead_fraction']:+.1f} % |")
 
 
 def main(argv=None) -> None:
@@ -64,19 +86,17 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=40, help="env steps per timed run")
     p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args(argv)
-    rows = []
     from tqdm import tqdm
 
-    for n in tqdm((1, 16, 64), desc="batch sizes"):
-        rows.append(bench(args.id, n, args.steps, args.repeats))
-    print(f"\n{args.id}, default keywords (control interval 0.5 = 500 substeps), {args.steps} steps, best of {args.repeats}\n")
-    print("| n | env steps/s | kernel intervals/s | member-substeps/s (env) | env overhead |")
-    print("|---|---|---|---|---|")
-    for r in rows:
-        print(f"| {r['n']} | {r['env_steps_per_s']:.1f} | {r['kernel_steps_per_s']:.1f} | "
-              f"{r['substeps_per_s']:.3g} | {100 * r['overhead_fraction']:+.1f} % |")
-    by_n = {r["n"]: r for r in rows}
-    print(json.dumps({
+    baseline = V0_OF.get(args.id)
+    cases = [(args.id, n) for n in (1, 16, 64)] + ([(baseline, n) for n in (1, 64)] if baseline else [])
+    rows = {}
+    for env_id, n in tqdm(cases, desc="cases"):
+        rows.setdefault(env_id, []).append(bench(env_id, n, args.steps, args.repeats))
+    for env_id, found in rows.items():
+        table(env_id, found, args.steps, args.repeats)
+    by_n = {r["n"]: r for r in rows[args.id]}
+    out = {
         "id": args.id,
         "single_env_steps_per_s": round(by_n[1]["env_steps_per_s"], 2),
         "single_overhead_fraction": round(by_n[1]["overhead_fraction"], 4),
@@ -84,7 +104,22 @@ def main(argv=None) -> None:
         "vector16_overhead_fraction": round(by_n[16]["overhead_fraction"], 4),
         "vector64_env_steps_per_s": round(by_n[64]["env_steps_per_s"], 2),
         "vector64_overhead_fraction": round(by_n[64]["overhead_fraction"], 4),
-    }))
+        "single_sim_time_per_s": round(by_n[1]["sim_time_per_s"], 2),
+        "vector64_sim_time_per_s": round(by_n[64]["sim_time_per_s"], 2),
+    }
+    if baseline:
+        base = {r["n"]: r for r in rows[baseline]}
+        out.update({
+            "v0_id": baseline,
+            "v0_single_sim_time_per_s": round(base[1]["sim_time_per_s"], 2),
+            "v0_vector64_sim_time_per_s": round(base[64]["sim_time_per_s"], 2),
+            "v1_over_v0_sim_time_rate": round(by_n[64]["sim_time_per_s"] / base[64]["sim_time_per_s"], 2),
+            "v1_over_v0_sim_time_rate_single": round(by_n[1]["sim_time_per_s"] / base[1]["sim_time_per_s"], 2),
+        })
+    import os
+
+    out["load_average"] = os.getloadavg()[0]
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

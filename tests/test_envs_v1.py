@@ -205,7 +205,7 @@ def test_shape_dict_spaces_through_the_sb3_adapter():
 
     venv = make_sb3_vec_env("drop_env/DropShape-v1", num_envs=2, seed=0, max_episode_steps=4)
     obs = venv.reset()
-    assert sorted(obs) == ["achieved_goal", "desired_goal", "observation"] and obs["desired_goal"].shape == (2, 5)
+    assert sorted(obs) == ["achieved_goal", "desired_goal", "observation"] and obs["desired_goal"].shape == (2, len(REACHABLE_LOBES))
     model = PPO("MultiInputPolicy", venv, n_steps=4, batch_size=8, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=8)
     assert model.num_timesteps == 8
@@ -266,3 +266,24 @@ def test_v0_is_unchanged(env_id):
         h.update(np.float64(r).tobytes())
     assert h.hexdigest() == V0_ROLLOUTS[env_id]
     assert "is_success" not in info
+
+
+def test_achievability_v1_reports_its_json(capsys):
+    """A tiny survey of every v1 id runs end to end and its last line holds the lists and
+    the shape task's ratio, consistent with its rows."""
+    import json
+
+    from drop_env.envs import achievability
+
+    achievability.main(["--id", "drop_env/DropLocking-v1", "--id", "drop_env/DropShape-v1", "--na", "2", "--nf", "2",
+                        "--random", "2", "--steps", "4", "--seeds", "2", "--shape-grid", "2", "2", "--json"])
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    v1_rows = out["results"]["v1"]
+    polygon = v1_rows["drop_env/DropPolygon-v1"]  # the shape survey's oracle needs it
+    assert out["reachable_polygon_targets"] == [r["target_lobes"] for r in polygon["rows"]
+                                                if r["best_last_quarter"] >= 0.5]
+    assert out["reachable_locking_targets"] == v1_rows["drop_env/DropLocking-v1"]["reachable"]
+    shape = v1_rows["drop_env/DropShape-v1"]
+    assert shape["cells"] == 4 + len(REACHABLE_LOBES) and shape["steps"] == 4
+    ratio = shape["best_single_constant_return"] / shape["oracle_return"] if shape["oracle_return"] > 0 else None
+    assert out["single_constant_over_oracle"] == ratio

@@ -13,8 +13,8 @@ from ..physics.stability import Stability
 
 # Lobe counts and response ratios that some constant forcing in the v1 box holds
 # (share or lock score >= 0.5 over an episode's last quarter): the targets baselines enumerate.
-REACHABLE_LOBES = (4, 5, 8, 9, 10)
-REACHABLE_RATIOS = (1, 2)
+REACHABLE_LOBES = (4, 5, 7, 8, 9, 10)
+REACHABLE_RATIOS = (1, 2, 4)
 
 A_RANGE = (0.0, 6.0)
 F_RANGE = (0.55, 1.0)
@@ -23,11 +23,11 @@ CONTROL_INTERVAL = 4.0  # 100 substeps of dt
 
 _COMMON = dict(
     integrator="rk4", dt=DT, control_interval=CONTROL_INTERVAL, a_range=A_RANGE, f_range=F_RANGE,
-    control_cost=0.0, instability_penalty=10.0, stability=Stability(detect_folding=True),
+    control_cost=0.1, instability_penalty=10.0, stability=Stability(detect_folding=True),
 )
 
-POLYGON = dict(_COMMON, sample_every=2, target_lobes=4, success_threshold=0.5)
-LOCKING = dict(_COMMON, sample_every=1, target_ratio=2, success_threshold=0.5)
+POLYGON = dict(_COMMON, sample_every=2, target_lobes=8, success_threshold=0.5)
+LOCKING = dict(_COMMON, sample_every=1, target_ratio=1, success_threshold=0.5)
 SHAPE = dict(_COMMON, sample_every=2, goals=REACHABLE_LOBES, hold_range=(800.0, 1200.0), success_threshold=0.5)
 
 EPISODE_TIME = {"polygon": 600.0, "locking": 600.0, "shape": 3000.0}
