@@ -10,7 +10,8 @@ scaled with dt so the rewards are read at the same times. Per member the mean re
 step over the episode (``--steps``; the shape task with holds of ``--holds`` time units so
 that its targets switch within it) is compared between the checked dt and the reference:
 printed per id is max and mean |Δ mean reward|, the largest |Δ reward| of one step, and
-how many members ended (blew up or folded) at one dt and not the other. Last line: JSON.
+how many members ended (blew up or folded) at one dt and not the other, and at both but
+at different steps. Last line: JSON.
 """
 from __future__ import annotations
 
@@ -94,6 +95,8 @@ def main(argv=None) -> None:
                 "max_abs_d_step_reward": float(d_step.max()) if d_step.size else None,
                 "ended_at_one_dt_only": int(np.sum((end < 0) != (ref_end < 0))),
                 "ended_at_both": int(np.sum((end >= 0) & (ref_end >= 0))),
+                "ended_at_both_different_step": int(np.sum((end >= 0) & (ref_end >= 0) & (end != ref_end))),
+                "max_abs_d_mean_reward_both_ran": float(d_mean[both].max()) if both.any() else None,
                 "mean_reward_range": [float(ref_r.mean(axis=0).min()), float(ref_r.mean(axis=0).max())],
             }
             out["ids"].setdefault(env_id, {})[str(dt)] = row
@@ -101,7 +104,9 @@ def main(argv=None) -> None:
                   f"(constant {row['max_abs_d_mean_reward_constant']:.4f}, random "
                   f"{row['max_abs_d_mean_reward_random']}), mean {row['mean_abs_d_mean_reward']:.4f}, "
                   f"max |Δ step reward| {row['max_abs_d_step_reward']}, ended at one dt only "
-                  f"{row['ended_at_one_dt_only']}, at both {row['ended_at_both']}; reference mean rewards "
+                  f"{row['ended_at_one_dt_only']}, at both {row['ended_at_both']} "
+                  f"({row['ended_at_both_different_step']} at different steps), max |Δ mean reward| of the members "
+                  f"that ran through at both {row['max_abs_d_mean_reward_both_ran']}; reference mean rewards "
                   f"{row['mean_reward_range'][0]:.3f}..{row['mean_reward_range'][1]:.3f}", flush=True)
     out["seconds"] = round(time.perf_counter() - t0, 1)
     print(json.dumps(out))

@@ -166,7 +166,8 @@ def test_shape_reward_is_compute_reward_bitwise():
     infos = np.array([i for *_, i in steps], dtype=object)
     rewards = np.array([r for _, _, r, _ in steps])
     assert env.unwrapped.compute_reward(achieved, desired, infos).tobytes() == rewards.tobytes()
-    with pytest.raises(ValueError, match=r"desired_goal has shape \(3,\); the goals have 5 entries"):
+    assert len(REACHABLE_LOBES) == 6
+    with pytest.raises(ValueError, match=r"desired_goal has shape \(3,\); the goals have 6 entries"):
         env.unwrapped.compute_reward(achieved[0], np.ones(3), steps[0][3])
     with pytest.raises(TypeError, match=r"desired_goal=None must be an array of real numbers"):
         env.unwrapped.compute_reward(achieved[0], None, steps[0][3])
@@ -287,3 +288,36 @@ def test_achievability_v1_reports_its_json(capsys):
     assert shape["cells"] == 4 + len(REACHABLE_LOBES) and shape["steps"] == 4
     ratio = shape["best_single_constant_return"] / shape["oracle_return"] if shape["oracle_return"] > 0 else None
     assert out["single_constant_over_oracle"] == ratio
+
+
+@pytest.mark.slow
+def test_v1_constants_hold_the_reachable_targets():
+    """The held-best cells of the achievability table (docs/ENVIRONMENTS.md), seeded as the
+    survey seeds them, hold their targets >= 0.5 over the last quarter of an episode:
+    three lobe counts besides 8, and ratios 2 and 4."""
+    def last_quarter(env_id, cells, key, column):
+        (a_lo, a_hi), (f_lo, f_hi) = v1.A_RANGE, v1.F_RANGE
+        u = np.array([[2 * (a - a_lo) / (a_hi - a_lo) - 1, 2 * (f - f_lo) / (f_hi - f_lo) - 1] for a, f, _ in cells],
+                     np.float32)
+        env = gym.make_vec(env_id, num_envs=len(cells), vectorization_mode="vector_entry_point")
+        env.reset(seed=[s for *_, s in cells])
+        steps = gym.spec(env_id).max_episode_steps
+        held = []
+        for t in range(steps):
+            _, _, terminated, _, info = env.step(u)
+            assert not terminated.any()
+            if t >= steps - steps // 4:
+                held.append([info[key][i, column(c)] for i, c in enumerate(cells)])
+        return np.mean(held, axis=0)
+
+    grid = lambda a, f: round(a / 0.25) * 19 + round((f - 0.55) / 0.025)  # the survey's member index = seed
+    lobes = {4: (3.5, 0.9), 5: (2.0, 0.95), 9: (1.5, 0.7)}
+    cells = [(a, f, grid(a, f)) for a, f in lobes.values()]
+    shares = last_quarter("drop_env/DropPolygon-v1", cells, "lobe_shares",
+                          lambda c: list(lobes)[cells.index(c)] - 1)
+    assert np.all(shares >= 0.5), shares
+    ratios = {2: (6.0, 0.675), 4: (4.75, 0.8)}
+    cells = [(a, f, grid(a, f)) for a, f in ratios.values()]
+    scores = last_quarter("drop_env/DropLocking-v1", cells, "lock_scores", lambda c: (1, 2, 4, 8).index(
+        list(ratios)[cells.index(c)]))
+    assert np.all(scores >= 0.5), scores

@@ -77,3 +77,22 @@ ARGUMENTS = """
     SyncVectorEnv over n single envs seeded s, s+1, ..., step by step. For
     stable-baselines3 use :func:`drop_env.envs.sb3.make_sb3_vec_env`.
 """
+
+
+def v1_section(steps: int, time_units: float) -> str:
+    """What the v1 configuration (:mod:`drop_env.envs.v1`) changes in the sections above."""
+    return f"""
+    ## v1 configuration
+
+    The v1 ids are this environment with other defaults (``drop_env.envs.v1``; every one
+    can still be given as a keyword): ``a_range=(0.0, 6.0)``, ``f_range=(0.55, 1.0)``
+    (where the tongue map puts the 4-, 5-, 7-, 9- and 10-lobed polygons),
+    ``integrator="rk4"``, ``dt=0.04``, ``control_interval=4.0`` (100 substeps),
+    ``sample_every`` 2 (polygon and shape) or 1 (locking), ``control_cost=0.1``,
+    ``instability_penalty=10.0``, ``stability=Stability(detect_folding=True)`` (a fold
+    terminates with the penalty; ``info["instability"]`` starts with ``"folded"``), and
+    ``success_threshold=0.5`` (``info["is_success"]``). Registered ``max_episode_steps``:
+    {steps} ({time_units:g} time units), which replaces the 200 steps above.
+    ``drop_env.envs.REACHABLE_LOBES`` and ``REACHABLE_RATIOS`` list the targets constant
+    forcing holds in the v1 box (docs/ENVIRONMENTS.md).
+"""

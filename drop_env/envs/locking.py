@@ -39,7 +39,8 @@ _DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the f
     ``a``, ``f``, ``time``, ``instability``.
 
     Task keywords: ``target_ratio`` (default 1: the only ratio constant forcing reaches, docs/ENVIRONMENTS.md),
-    ``lock_periods=16``, ``lock_tolerance=0.1``, ``response_floor=0.01``, ``layer=-1``.
+    ``lock_periods=16``, ``lock_tolerance=0.1``, ``response_floor=0.01``, ``layer=-1``,
+    ``success_threshold=None`` (a number adds ``info["is_success"]``: lock score >= it).
 """ + _docs.EPISODE_END + _docs.ARGUMENTS + """
     ## Version history
 
@@ -68,5 +69,8 @@ class DropLockingV1VectorEnv(DropLockingVectorEnv):
     defaults = v1.LOCKING
 
 
-DropLockingEnv.__doc__ = DropLockingV1Env.__doc__ = _DOC
-DropLockingVectorEnv.__doc__ = DropLockingV1VectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
+_V1 = _docs.v1_section(v1.MAX_EPISODE_STEPS["locking"], v1.EPISODE_TIME["locking"])
+DropLockingEnv.__doc__ = _DOC
+DropLockingVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
+DropLockingV1Env.__doc__ = _DOC + _V1
+DropLockingV1VectorEnv.__doc__ = _DOC + _V1 + DropVectorEnv.__doc__

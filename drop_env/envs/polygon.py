@@ -30,7 +30,8 @@ _DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` l
     ``time``, ``instability``.
 
     Task keywords: ``target_lobes`` (default 8: the only lobe count constant forcing reaches, docs/ENVIRONMENTS.md),
-    ``layer=-1``, ``deform_floor=0.01``.
+    ``layer=-1``, ``deform_floor=0.01``, ``success_threshold=None`` (a number adds
+    ``info["is_success"]``: share >= it).
 """ + _docs.EPISODE_END + _docs.ARGUMENTS + """
     ## Version history
 
@@ -59,5 +60,8 @@ class DropPolygonV1VectorEnv(DropPolygonVectorEnv):
     defaults = v1.POLYGON
 
 
-DropPolygonEnv.__doc__ = DropPolygonV1Env.__doc__ = _DOC
-DropPolygonVectorEnv.__doc__ = DropPolygonV1VectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
+_V1 = _docs.v1_section(v1.MAX_EPISODE_STEPS["polygon"], v1.EPISODE_TIME["polygon"])
+DropPolygonEnv.__doc__ = _DOC
+DropPolygonVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
+DropPolygonV1Env.__doc__ = _DOC + _V1
+DropPolygonV1VectorEnv.__doc__ = _DOC + _V1 + DropVectorEnv.__doc__

@@ -46,7 +46,7 @@ _DOC = """Steer a forced spring-mass drop into a target polygon that switches at
     ## Version history
 
     - v1: first version (built on the v1 configuration, :mod:`drop_env.envs.v1`).
-"""
+""" + _docs.v1_section(v1.MAX_EPISODE_STEPS["shape"], v1.EPISODE_TIME["shape"])
 
 
 class DropShapeEnv(DropEnv):
