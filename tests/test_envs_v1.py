@@ -321,3 +321,42 @@ def test_v1_constants_hold_the_reachable_targets():
     scores = last_quarter("drop_env/DropLocking-v1", cells, "lock_scores", lambda c: (1, 2, 4, 8).index(
         list(ratios)[cells.index(c)]))
     assert np.all(scores >= 0.5), scores
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_pickled_and_copied_v1_envs_continue_identically(env_id):
+    """The shape task's schedule (its generators) travels with the env."""
+    import copy
+    import pickle
+
+    kw = dict(hold_range=(8.0, 12.0)) if "Shape" in env_id else {}
+    env = gym.make(env_id, **kw).unwrapped
+    env.reset(seed=3)
+    for _ in range(3):
+        env.step(np.zeros(2, np.float32))
+    twins = [env, pickle.loads(pickle.dumps(env)), copy.copy(env)]
+    runs = []
+    for e in twins:
+        runs.append([(flat(o), r) for o, r, *_ in (e.step(u) for u in
+                     np.random.default_rng(0).uniform(-1, 1, (6, 2)).astype(np.float32))])
+    assert runs[0] == runs[1] == runs[2]
+
+
+@pytest.mark.parametrize("copy_info_dict", [pytest.param(False, marks=pytest.mark.slow), True])
+def test_shape_trains_with_sb3_her(copy_info_dict):
+    """SB3's HerReplayBuffer relabels through the adapter's env_method("compute_reward"):
+    with the stored infos (copy_info_dict=True) or without them (cost and penalty 0)."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    from drop_env.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("drop_env/DropShape-v1", num_envs=2, seed=0, max_episode_steps=6)
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=HerReplayBuffer,
+                replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future",
+                                          copy_info_dict=copy_info_dict),
+                learning_starts=12, batch_size=8, seed=0, device="cpu")
+    model.learn(total_timesteps=20)
+    assert model.num_timesteps == 20
+    info = {"reward_task": 0.3}  # no cost or penalty entries: they count 0
+    assert venv.env_method("compute_reward", np.eye(6)[[1]], np.eye(6)[[1, 2]], [info, {}], indices=[0])[0].tolist() \
+        == [1.0, 0.0]

@@ -167,11 +167,13 @@ class _ShapeRun:
 
 def _info_term(info, key: str, shape) -> np.ndarray:
     """``info[key]`` as float64 of ``shape``: from one info dict (scalars or the vector
-    env's arrays) or a sequence of per-transition dicts (SB3's HER hands an array of them)."""
+    env's arrays) or a sequence of per-transition dicts (SB3's HER hands an array of them).
+    A dict without the key counts 0: SB3's HerReplayBuffer keeps empty infos unless made
+    with ``copy_info_dict=True``, and its relabelled rewards then leave out cost and penalty."""
     if isinstance(info, dict):
-        value = np.asarray(info[key], dtype=np.float64)
+        value = np.asarray(info.get(key, 0.0), dtype=np.float64)
     else:
-        value = np.array([d[key] for d in np.asarray(info, dtype=object).ravel()], dtype=np.float64)
+        value = np.array([d.get(key, 0.0) for d in np.asarray(info, dtype=object).ravel()], dtype=np.float64)
     return np.broadcast_to(value.reshape(value.shape if value.ndim else ()), shape)
 
 
