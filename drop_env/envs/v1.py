@@ -5,7 +5,7 @@ v0 acts on a′ ∈ [0, 8], f′ ∈ [1, 2] for 100 time units, where constant f
 ever builds the 8-lobed drop. The tongue map (docs/TONGUES.md) puts the other polygons
 at lower frequencies and shows they take hundreds of time units to build up, so v1 acts
 on a lower box for longer, with a larger step (RK4 at dt = 0.04, checked against
-dt = 0.001 by benchmarks/bench_v1_step_check.py) and longer control intervals.
+dt = 0.001 by benchmarks/v1_step_check.py) and longer control intervals.
 """
 from __future__ import annotations
 
