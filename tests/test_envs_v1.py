@@ -360,3 +360,21 @@ def test_shape_trains_with_sb3_her(copy_info_dict):
     info = {"reward_task": 0.3}  # no cost or penalty entries: they count 0
     assert venv.env_method("compute_reward", np.eye(6)[[1]], np.eye(6)[[1, 2]], [info, {}], indices=[0])[0].tolist() \
         == [1.0, 0.0]
+
+
+def test_step_check_compares_the_same_members(capsys):
+    """benchmarks/v1_step_check.py on two members for two steps: its JSON line holds the
+    agreement of dt = 0.04 with dt = 0.001, which is tight this early."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "v1_step_check.py"
+    spec = importlib.util.spec_from_file_location("v1_step_check", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--ids", "drop_env/DropPolygon-v1", "--cells", "1", "--random", "1", "--steps", "2"])
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    row = out["ids"]["drop_env/DropPolygon-v1"]["0.04"]
+    assert out["reference_dt"] == 0.001 and row["ended_at_one_dt_only"] == 0
+    assert 0 < row["max_abs_d_mean_reward"] < 1e-3 < max(map(abs, row["mean_reward_range"]))
