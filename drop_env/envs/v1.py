@@ -21,14 +21,18 @@ F_RANGE = (0.55, 1.0)
 DT = 0.04
 CONTROL_INTERVAL = 4.0  # 100 substeps of dt
 
+# The control cost keeps the best reward off the box's edge (the 8-lobe share and the
+# ratio-2 score still rise towards a′ = 6); folding, part of this box, ends an episode.
 _COMMON = dict(
     integrator="rk4", dt=DT, control_interval=CONTROL_INTERVAL, a_range=A_RANGE, f_range=F_RANGE,
     control_cost=0.1, instability_penalty=10.0, stability=Stability(detect_folding=True),
 )
 
+# Default targets: the reachable ones where the best constant beats a random policy most.
 POLYGON = dict(_COMMON, sample_every=2, target_lobes=8, success_threshold=0.5)
 LOCKING = dict(_COMMON, sample_every=1, target_ratio=1, success_threshold=0.5)
 SHAPE = dict(_COMMON, sample_every=2, goals=REACHABLE_LOBES, hold_range=(800.0, 1200.0), success_threshold=0.5)
 
+# Polygons build over hundreds of time units; a shape episode holds two or three targets.
 EPISODE_TIME = {"polygon": 600.0, "locking": 600.0, "shape": 3000.0}
 MAX_EPISODE_STEPS = {name: round(t / CONTROL_INTERVAL) for name, t in EPISODE_TIME.items()}
