@@ -285,7 +285,8 @@ def test_achievability_v1_reports_its_json(capsys):
                                                 if r["best_last_quarter"] >= 0.5]
     assert out["reachable_locking_targets"] == v1_rows["drop_env/DropLocking-v1"]["reachable"]
     shape = v1_rows["drop_env/DropShape-v1"]
-    assert shape["cells"] == 4 + len(REACHABLE_LOBES) and shape["steps"] == 4
+    assert shape["cells"] == 4 + 2 * len(REACHABLE_LOBES) and shape["steps"] == 4
+    assert shape["oracle_return"] == max(shape["oracle_returns_by_reading"].values())
     ratio = shape["best_single_constant_return"] / shape["oracle_return"] if shape["oracle_return"] > 0 else None
     assert out["single_constant_over_oracle"] == ratio
 

@@ -214,7 +214,7 @@ def survey_v1(env_id: str, na: int, nf: int, n_random: int, steps: int, seed: in
 
 def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, steps: int, seed: int,
                  kwargs: dict) -> dict:
-    """DropShape-v1 under single constants (a grid plus every goal's best cell), the
+    """DropShape-v1 under single constants (a grid plus every goal's best cells), the
     per-goal oracle and a random policy, each over the same ``n_seeds`` goal schedules."""
     env_id = "drop_env/DropShape-v1"
     probe = vector_env(env_id, 1, steps, kwargs)
@@ -230,36 +230,53 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
         (a_lo, a_hi), (f_lo, f_hi) = core.config.a_range, core.config.f_range
         return [2 * (a - a_lo) / (a_hi - a_lo) - 1, 2 * (f - f_lo) / (f_hi - f_lo) - 1]
 
-    # each goal's oracle constant: its best reward cell of the DropPolygon-v1 grid
-    oracle_u = np.array([action_of(by_lobes[g]["best_reward_a"], by_lobes[g]["best_reward_f"]) for g in goals],
-                        np.float32)
-    cells = np.concatenate([_grid(na, nf), oracle_u])
+    # Each goal's constant from the DropPolygon-v1 grid, two readings of "best": the best
+    # mean reward over an episode from rest ("episode") and the best share held over its
+    # last quarter ("held"). The oracle is the better of the two per-goal policies.
+    sets = {"episode": np.array([action_of(by_lobes[g]["best_reward_a"], by_lobes[g]["best_reward_f"])
+                                 for g in goals], np.float32),
+            "held": np.array([action_of(by_lobes[g]["held_a"], by_lobes[g]["held_f"]) for g in goals], np.float32)}
+    n_grid = na * nf
+    cells = np.concatenate([_grid(na, nf), sets["episode"], sets["held"]])
     seeds = [seed + j for j in range(n_seeds)]
     members = np.repeat(cells, n_seeds, axis=0)
     env = vector_env(env_id, len(members), steps, kwargs)
     a_vals, f_vals = (x[::n_seeds] for x in env.unwrapped.core.map_actions(members))
     const = v1_episode(env, lambda t, o: members, steps, seeds * len(cells), None, f"{env_id} constants")
-    returns = const["rewards"].sum(axis=0).reshape(len(cells), n_seeds).mean(axis=1)
+    per_seed = const["rewards"].sum(axis=0).reshape(len(cells), n_seeds)
+    returns = per_seed.mean(axis=1)
     best = int(np.argmax(returns))
 
-    def oracle(t, obs):
-        return oracle_u[np.argmax(obs["desired_goal"], axis=1)]
+    table = np.concatenate([np.repeat(sets["episode"][None], n_seeds, 0), np.repeat(sets["held"][None], n_seeds, 0)])
 
-    orc = v1_episode(vector_env(env_id, n_seeds, steps, kwargs), oracle, steps, seeds, None, f"{env_id} oracle")
+    def oracle(t, obs):  # members 0..n-1 follow the "episode" constants, n..2n-1 the "held" ones
+        return table[np.arange(len(table)), np.argmax(obs["desired_goal"], axis=1)]
+
+    orc = v1_episode(vector_env(env_id, 2 * n_seeds, steps, kwargs), oracle, steps, seeds * 2, None,
+                     f"{env_id} oracle")
+    by_set = {"episode": orc["rewards"].sum(axis=0)[:n_seeds], "held": orc["rewards"].sum(axis=0)[n_seeds:]}
+    chosen = max(by_set, key=lambda k: by_set[k].mean())
+    offset = n_grid + (0 if chosen == "episode" else len(goals))
+    orc_returns = by_set[chosen]
     rng = np.random.default_rng(seed + 1)
     rand_actions = rng.uniform(-1, 1, (steps, n_random, 2)).astype(np.float32)
     rnd = v1_episode(vector_env(env_id, n_random, steps, kwargs), lambda t, o: rand_actions[t], steps,
                      [seed + j for j in range(n_random)], None, f"{env_id} random")
-    oracle_return = float(orc["rewards"].sum(axis=0).mean())
+    oracle_return = float(orc_returns.mean())
     return {
         "id": env_id, "goals": list(goals), "steps": steps, "seeds": n_seeds, "grid": [na, nf],
         "cells": len(cells), "time_units": steps * core.config.n_substeps * core.config.dt,
-        "oracle_constants": {str(g): [float(a_vals[na * nf + i]), float(f_vals[na * nf + i])]
+        "oracle_constants": {str(g): [float(a_vals[offset + i]), float(f_vals[offset + i])]
                              for i, g in enumerate(goals)},
-        "oracle_return": oracle_return, "oracle_return_std": float(orc["rewards"].sum(axis=0).std()),
+        "oracle_reading": chosen,
+        "oracle_returns_by_reading": {k: float(v.mean()) for k, v in by_set.items()},
+        "oracle_return": oracle_return, "oracle_return_std": float(orc_returns.std()),
         "best_single_constant": [float(a_vals[best]), float(f_vals[best])],
         "best_single_constant_return": float(returns[best]),
         "random_return": float(rnd["rewards"].sum(axis=0).mean()),
+        # the spread over goal schedules: each seed's best-single-constant return and oracle return
+        "best_single_constant_return_per_seed": per_seed[best].tolist(),
+        "oracle_return_per_seed": orc_returns.tolist(),
         "single_constant_over_oracle": float(returns[best] / oracle_return) if oracle_return > 0 else None,
         "blow_ups": {"constants": int(const["blew_up"].sum()), "oracle": int(orc["blew_up"].sum()),
                      "random": int(rnd["blew_up"].sum())},
@@ -299,7 +316,8 @@ def markdown_shape(res: dict) -> str:
         f"schedules for every policy); single constants: a {res['grid'][0]} × {res['grid'][1]} grid plus the "
         f"oracle's cells ({res['cells']}).", "",
         "| policy | return per episode |", "|---|---|",
-        f"| per-goal oracle ({oc}) | {res['oracle_return']:.1f} ± {res['oracle_return_std']:.1f} |",
+        f"| per-goal oracle, the better of its readings {res['oracle_returns_by_reading']}: "
+        f"{res['oracle_reading']} ({oc}) | {res['oracle_return']:.1f} ± {res['oracle_return_std']:.1f} |",
         f"| best single constant ({res['best_single_constant'][0]:.2f}, {res['best_single_constant'][1]:.3f}) | "
         f"{res['best_single_constant_return']:.1f} |",
         f"| random policy | {res['random_return']:.1f} |", "",
