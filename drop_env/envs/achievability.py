@@ -55,7 +55,7 @@ TASKS = {
 }
 V1_IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
 V1_GRID = (25, 19)  # steps of 0.25 in a′ and 0.025 in f′ over the v1 box: narrow tongues show
-SHAPE_GRID = (13, 19)  # a′ steps of 0.5; the per-goal best cells are added to it
+SHAPE_GRID = (7, 10)  # a′ steps of 1, f′ of 0.05; the per-goal best cells are added to it
 
 
 def vector_env(env_id: str, batch: int, steps: int, kwargs: dict):
@@ -366,7 +366,7 @@ def main(argv=None) -> None:
     p.add_argument("--nf", type=int, default=None, help="grid points over f′ (v0: 21, v1: 19)")
     p.add_argument("--random", type=int, default=32, help="random-policy episodes")
     p.add_argument("--steps", type=int, default=None, help="steps per episode (default: the id's registered limit)")
-    p.add_argument("--seeds", type=int, default=3, help="DropShape-v1: goal schedules every policy runs")
+    p.add_argument("--seeds", type=int, default=8, help="DropShape-v1: goal schedules every policy runs")
     p.add_argument("--shape-grid", type=int, nargs=2, default=SHAPE_GRID, metavar=("NA", "NF"),
                    help="DropShape-v1: the single constants' grid (the oracle's cells are added)")
     p.add_argument("--seed", type=int, default=0)
