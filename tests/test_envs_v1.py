@@ -166,7 +166,8 @@ def test_shape_reward_is_compute_reward_bitwise():
     infos = np.array([i for *_, i in steps], dtype=object)
     rewards = np.array([r for _, _, r, _ in steps])
     assert env.unwrapped.compute_reward(achieved, desired, infos).tobytes() == rewards.tobytes()
-    with pytest.raises(ValueError, match=r"desired_goal has shape \(3,\); the goals have 5 entries"):
+    assert len(REACHABLE_LOBES) == 6
+    with pytest.raises(ValueError, match=r"desired_goal has shape \(3,\); the goals have 6 entries"):
         env.unwrapped.compute_reward(achieved[0], np.ones(3), steps[0][3])
     with pytest.raises(TypeError, match=r"desired_goal=None must be an array of real numbers"):
         env.unwrapped.compute_reward(achieved[0], None, steps[0][3])
@@ -284,6 +285,97 @@ def test_achievability_v1_reports_its_json(capsys):
                                                 if r["best_last_quarter"] >= 0.5]
     assert out["reachable_locking_targets"] == v1_rows["drop_env/DropLocking-v1"]["reachable"]
     shape = v1_rows["drop_env/DropShape-v1"]
-    assert shape["cells"] == 4 + len(REACHABLE_LOBES) and shape["steps"] == 4
+    assert shape["cells"] == 4 + 2 * len(REACHABLE_LOBES) and shape["steps"] == 4
+    assert shape["oracle_return"] == max(shape["oracle_returns_by_reading"].values())
     ratio = shape["best_single_constant_return"] / shape["oracle_return"] if shape["oracle_return"] > 0 else None
     assert out["single_constant_over_oracle"] == ratio
+
+
+@pytest.mark.slow
+def test_v1_constants_hold_the_reachable_targets():
+    """The held-best cells of the achievability table (docs/ENVIRONMENTS.md), seeded as the
+    survey seeds them, hold their targets >= 0.5 over the last quarter of an episode:
+    three lobe counts besides 8, and ratios 2 and 4."""
+    def last_quarter(env_id, cells, key, column):
+        (a_lo, a_hi), (f_lo, f_hi) = v1.A_RANGE, v1.F_RANGE
+        u = np.array([[2 * (a - a_lo) / (a_hi - a_lo) - 1, 2 * (f - f_lo) / (f_hi - f_lo) - 1] for a, f, _ in cells],
+                     np.float32)
+        env = gym.make_vec(env_id, num_envs=len(cells), vectorization_mode="vector_entry_point")
+        env.reset(seed=[s for *_, s in cells])
+        steps = gym.spec(env_id).max_episode_steps
+        held = []
+        for t in range(steps):
+            _, _, terminated, _, info = env.step(u)
+            assert not terminated.any()
+            if t >= steps - steps // 4:
+                held.append([info[key][i, column(c)] for i, c in enumerate(cells)])
+        return np.mean(held, axis=0)
+
+    grid = lambda a, f: round(a / 0.25) * 19 + round((f - 0.55) / 0.025)  # the survey's member index = seed
+    lobes = {4: (3.5, 0.9), 5: (2.0, 0.95), 9: (1.5, 0.7)}
+    cells = [(a, f, grid(a, f)) for a, f in lobes.values()]
+    shares = last_quarter("drop_env/DropPolygon-v1", cells, "lobe_shares",
+                          lambda c: list(lobes)[cells.index(c)] - 1)
+    assert np.all(shares >= 0.5), shares
+    ratios = {2: (6.0, 0.675), 4: (4.75, 0.8)}
+    cells = [(a, f, grid(a, f)) for a, f in ratios.values()]
+    scores = last_quarter("drop_env/DropLocking-v1", cells, "lock_scores", lambda c: (1, 2, 4, 8).index(
+        list(ratios)[cells.index(c)]))
+    assert np.all(scores >= 0.5), scores
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_pickled_and_copied_v1_envs_continue_identically(env_id):
+    """The shape task's schedule (its generators) travels with the env."""
+    import copy
+    import pickle
+
+    kw = dict(hold_range=(8.0, 12.0)) if "Shape" in env_id else {}
+    env = gym.make(env_id, **kw).unwrapped
+    env.reset(seed=3)
+    for _ in range(3):
+        env.step(np.zeros(2, np.float32))
+    twins = [env, pickle.loads(pickle.dumps(env)), copy.copy(env)]
+    runs = []
+    for e in twins:
+        runs.append([(flat(o), r) for o, r, *_ in (e.step(u) for u in
+                     np.random.default_rng(0).uniform(-1, 1, (6, 2)).astype(np.float32))])
+    assert runs[0] == runs[1] == runs[2]
+
+
+@pytest.mark.parametrize("copy_info_dict", [pytest.param(False, marks=pytest.mark.slow), True])
+def test_shape_trains_with_sb3_her(copy_info_dict):
+    """SB3's HerReplayBuffer relabels through the adapter's env_method("compute_reward"):
+    with the stored infos (copy_info_dict=True) or without them (cost and penalty 0)."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    from drop_env.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("drop_env/DropShape-v1", num_envs=2, seed=0, max_episode_steps=6)
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=HerReplayBuffer,
+                replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future",
+                                          copy_info_dict=copy_info_dict),
+                learning_starts=12, batch_size=8, seed=0, device="cpu")
+    model.learn(total_timesteps=20)
+    assert model.num_timesteps == 20
+    info = {"reward_task": 0.3}  # no cost or penalty entries: they count 0
+    assert venv.env_method("compute_reward", np.eye(6)[[1]], np.eye(6)[[1, 2]], [info, {}], indices=[0])[0].tolist() \
+        == [1.0, 0.0]
+
+
+def test_step_check_compares_the_same_members(capsys):
+    """benchmarks/v1_step_check.py on two members for two steps: its JSON line holds the
+    agreement of dt = 0.04 with dt = 0.001, which is tight this early."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "v1_step_check.py"
+    spec = importlib.util.spec_from_file_location("v1_step_check", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--ids", "drop_env/DropPolygon-v1", "--cells", "1", "--random", "1", "--steps", "2"])
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    row = out["ids"]["drop_env/DropPolygon-v1"]["0.04"]
+    assert out["reference_dt"] == 0.001 and row["ended_at_one_dt_only"] == 0
+    assert 0 < row["max_abs_d_mean_reward"] < 1e-3 < max(map(abs, row["mean_reward_range"]))
