@@ -1,11 +1,14 @@
-"""PPO hyperparameters of one env id, read from a YAML file with a block per env id.
+"""PPO hyperparameters of one env id and algorithm, read from a YAML file of blocks.
 
     cfg = PPOConfig.from_file("agents/hyperparams.yml", "drop_env/DropLocking-v0")
+    cfg = PPOConfig.from_file("agents/hyperparams.yml", "drop_env/DropLocking-v0", algo="recurrent-ppo")
     PPO(cfg.policy, venv, **cfg.ppo_kwargs())
 
-The file follows rl-baselines3-zoo: top-level keys are env ids (``default`` serves ids
-without a block), each block holds PPO's keyword arguments plus ``n_envs``,
-``n_timesteps``, ``normalize`` and ``env_kwargs``.
+The file follows rl-baselines3-zoo: the PPO blocks are keyed by env id (``default`` serves
+ids without a block), so ``python -m rl_zoo3.train -conf agents/hyperparams.yml`` reads
+them; the RecurrentPPO blocks (sb3-contrib) are keyed ``recurrent-ppo:<env id>`` (and
+``recurrent-ppo:default``), keys rl_zoo3 never looks up. Each block holds the algorithm's
+keyword arguments plus ``n_envs``, ``n_timesteps``, ``normalize`` and ``env_kwargs``.
 """
 from __future__ import annotations
 
@@ -15,7 +18,27 @@ from pathlib import Path
 
 DEFAULT_FILE = Path(__file__).with_name("hyperparams.yml")
 DEFAULT_BLOCK = "default"
-NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon", "norm_obs_keys")
+ALGOS = ("ppo", "recurrent-ppo")
+# The policy of each algorithm for a Box observation and for a Dict one (goal-conditioned).
+POLICIES = {"ppo": ("MlpPolicy", "MultiInputPolicy"), "recurrent-ppo": ("MlpLstmPolicy", "MultiInputLstmPolicy")}
+# Of a Dict observation only this key is normalised: the goals are one-hots, whose
+# running mean and variance would turn them into something else.
+NORMALISED_DICT_KEYS = ("observation",)
+
+
+def check_algo(algo: str) -> str:
+    if algo not in ALGOS:
+        raise ValueError(f"--algo {algo!r} is not one of {list(ALGOS)}")
+    return algo
+
+
+def block_keys(env_id: str, algo: str = "ppo") -> tuple[str, str]:
+    """The block of ``env_id`` for ``algo`` and the block it falls back on."""
+    check_algo(algo)
+    if algo == "ppo":
+        return env_id, DEFAULT_BLOCK
+    return f"{algo}:{env_id}", f"{algo}:{DEFAULT_BLOCK}"
 
 
 def _positive(name, value, kind=numbers.Real):
@@ -91,6 +114,26 @@ class PPOConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def for_spaces(self, algo: str, observation_space) -> "PPOConfig":
+        """The config as ``algo`` runs it on ``observation_space``: the algorithm's Dict
+        policy for a Dict observation (MultiInputPolicy, MultiInputLstmPolicy), with only
+        its ``observation`` key normalised unless ``norm_obs_keys`` says otherwise; a
+        ValueError for a policy that is not the algorithm's."""
+        import gymnasium as gym
+
+        box, multi = POLICIES[check_algo(algo)]
+        if self.policy not in (box, multi):
+            raise ValueError(f"policy={self.policy!r} is not a policy of {algo}; use {box} (or {multi} for a Dict "
+                             f"observation: it is picked by itself)")
+        if not isinstance(observation_space, gym.spaces.Dict):
+            if self.policy == multi:
+                raise ValueError(f"policy={multi!r} needs a Dict observation space, not {observation_space}; use {box}")
+            return self
+        normalize = self.normalize
+        if normalize and normalize.get("norm_obs", True) and "norm_obs_keys" not in normalize:
+            normalize = {**normalize, "norm_obs_keys": list(NORMALISED_DICT_KEYS)}
+        return replace(self, policy=multi, normalize=normalize)
+
     def override(self, **changes) -> "PPOConfig":
         """A copy with the given fields changed (None values are ignored)."""
         return replace(self, **{k: v for k, v in changes.items() if v is not None})
@@ -106,9 +149,12 @@ class PPOConfig:
         return cls(**block)
 
     @classmethod
-    def from_file(cls, path: str | Path, env_id: str) -> "PPOConfig":
-        """The block of ``env_id`` (or ``default``) of the YAML file ``path``."""
+    def from_file(cls, path: str | Path, env_id: str, algo: str = "ppo") -> "PPOConfig":
+        """The block of ``env_id`` for ``algo`` of the YAML file ``path``, else its
+        default block (``default``, ``recurrent-ppo:default``)."""
         import yaml
+
+        own, fallback = block_keys(env_id, algo)
 
         path = Path(path)
         if not path.is_file():
@@ -119,9 +165,7 @@ class PPOConfig:
             raise ValueError(f"--config {str(path)!r} is not valid YAML: {e}") from None
         if not isinstance(data, dict):
             raise ValueError(f"--config {str(path)!r} must map env ids to blocks of hyperparameters")
-        if env_id in data:
-            return cls.from_dict(data[env_id], f"block {env_id!r} of {path}")
-        if DEFAULT_BLOCK in data:
-            return cls.from_dict(data[DEFAULT_BLOCK], f"block {DEFAULT_BLOCK!r} of {path}")
-        raise ValueError(f"{path} has no block for {env_id!r} and no {DEFAULT_BLOCK!r} block; "
-                         f"add one (its blocks: {sorted(data)})")
+        for key in (own, fallback):
+            if key in data:
+                return cls.from_dict(data[key], f"block {key!r} of {path}")
+        raise ValueError(f"{path} has no block {own!r} and no {fallback!r} block; add one (its blocks: {sorted(data)})")

@@ -1,13 +1,19 @@
-"""PPO on a drop env: construction, checkpoints that resume exactly, and trained runs as
-policies.
+"""PPO and RecurrentPPO on a drop env: construction, checkpoints that resume exactly, and
+trained runs as policies.
 
 A checkpoint is taken at the start of a rollout (just after an update), where everything
 that decides the rest of the run is: the model and its optimiser (``model.zip``, which
-also holds the step count and the last observation), the vector env mid-episode (its
-members' states and RNGs), the VecMonitor's running episode sums, the VecNormalize
-statistics, the Python / NumPy / torch RNG states, and the training episodes logged so
-far. Restoring all of it continues the run as if it had never stopped: the parameters
-after a resume equal those of an uninterrupted run (tests/test_train.py checks this).
+also holds the step count, the last observation and the episode starts), the vector env
+mid-episode (its members' states and RNGs), the VecMonitor's running episode sums, the
+VecNormalize statistics, the Python / NumPy / torch RNG states, the training episodes
+logged so far and, for RecurrentPPO, the LSTM states the next rollout starts from
+(``lstm.pkl``: sb3-contrib's save leaves them out and its load sets them to zero).
+Restoring all of it continues the run as if it had never stopped: the parameters after a
+resume equal those of an uninterrupted run (tests/test_train.py checks this).
+
+:func:`load_policy` turns a run folder, its ``best/`` folder, a checkpoint or a model
+.zip into a policy with the protocol of :mod:`agents.baselines` (``name``,
+``start(n, env)``, ``act(obs, info)``).
 """
 from __future__ import annotations
 
@@ -22,17 +28,19 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from sb3_contrib import RecurrentPPO
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from .env_factory import UserError
-from .hyperparams import PPOConfig
+from .hyperparams import PPOConfig, check_algo
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder
 MANIFEST = "manifest.json"  # written last into a checkpoint: size and checksum of every file
 CHECKPOINT_FILES = ("model.zip", "env.pkl", "rng.pkl", "episodes.csv", "state.json")
+LSTM_FILE = "lstm.pkl"  # RecurrentPPO's LSTM states at the checkpoint
 KEEP = 2  # checkpoints kept: the newest and the one before it, to fall back on
 EPISODE_FIELDS = ("timesteps", "return", "length")
 
@@ -41,16 +49,8 @@ class CheckpointError(UserError):
     """A run has checkpoints but none of them can be loaded."""
 
 
-def wrap_env(venv, cfg: PPOConfig):
-    """VecMonitor (episode returns for the logs) and, if the config asks, VecNormalize."""
-    venv = VecMonitor(venv)
-    if cfg.normalize:
-        venv = VecNormalize(venv, gamma=cfg.gamma, **cfg.normalize)
-    return venv
-
-
-class CheckpointedPPO(PPO):
-    """PPO that remembers the RNG states at the start of each rollout collection.
+class _RolloutStartRNG:
+    """Remembers the RNG states at the start of each rollout collection.
 
     With gSDE, collection begins by drawing the exploration matrix (before any callback
     runs), so a checkpoint taken at the rollout's start must restore the RNGs as they were
@@ -64,9 +64,54 @@ class CheckpointedPPO(PPO):
         return super()._excluded_save_params() + ["rng_at_rollout_start"]
 
 
-def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: str | None) -> PPO:
-    return CheckpointedPPO(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
-                           **cfg.ppo_kwargs())
+class CheckpointedPPO(_RolloutStartRNG, PPO):
+    """PPO whose checkpoints at a rollout's start resume exactly."""
+
+
+class CheckpointedRecurrentPPO(_RolloutStartRNG, RecurrentPPO):
+    """sb3-contrib's RecurrentPPO whose checkpoints at a rollout's start resume exactly."""
+
+
+ALGORITHMS = {"ppo": CheckpointedPPO, "recurrent-ppo": CheckpointedRecurrentPPO}
+TB_NAMES = {"ppo": "PPO", "recurrent-ppo": "RecurrentPPO"}
+
+
+def wrap_env(venv, cfg: PPOConfig):
+    """VecMonitor (episode returns for the logs) and, if the config asks, VecNormalize."""
+    venv = VecMonitor(venv)
+    if cfg.normalize:
+        venv = VecNormalize(venv, gamma=cfg.gamma, **cfg.normalize)
+    return venv
+
+
+def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: str | None, algo: str = "ppo"):
+    """A fresh model of ``algo`` on ``venv`` (already wrapped by :func:`wrap_env`); the
+    config as :meth:`PPOConfig.for_spaces` adapts it to the observation space."""
+    cls = ALGORITHMS[check_algo(algo)]
+    cfg = cfg.for_spaces(algo, venv.observation_space)
+    return cls(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
+               **cfg.ppo_kwargs())
+
+
+def algo_of(model) -> str:
+    return "recurrent-ppo" if isinstance(model, RecurrentPPO) else "ppo"
+
+
+def algo_of_zip(zip_path: Path) -> str:
+    """Which algorithm saved ``zip_path``: the module of its policy class says."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(zip_path) as z:
+            data = json.loads(z.read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as e:
+        raise UserError(f"{str(zip_path)!r} is not a model .zip that stable-baselines3 saved ({e})") from None
+    module = data.get("policy_class", {}).get("__module__", "")
+    return "recurrent-ppo" if module.startswith("sb3_contrib.common.recurrent") else "ppo"
+
+
+def _lstm_to_cpu(states) -> tuple:
+    return tuple(tuple(t.detach().cpu().clone() for t in pair) for pair in states)
 
 
 # -- the env stack, pickled piece by piece (VecMonitor itself does not pickle) ------------
@@ -162,6 +207,9 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
             # inside a rollout's start the states from before its first draws; at the end the current ones
             pickle.dump(getattr(model, "rng_at_rollout_start", None) if at_rollout_start else rng_state(), fh)
         write_episodes(tmp / "episodes.csv", episodes)
+        if isinstance(model, RecurrentPPO):
+            with open(tmp / LSTM_FILE, "wb") as fh:
+                pickle.dump(_lstm_to_cpu(model._last_lstm_states), fh)
         (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, **extra}, indent=2))
         files = {}
         for p in sorted(tmp.iterdir()):
@@ -230,8 +278,15 @@ def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tup
     episodes logged so far and the checkpoint's state.json."""
     with open(path / "env.pkl", "rb") as fh:
         venv = env_restore(pickle.load(fh))
+    cls = ALGORITHMS[algo_of_zip(path / "model.zip")]
     # force_reset=False keeps the saved last observation: the env continues mid-episode
-    model = CheckpointedPPO.load(path / "model.zip", env=venv, device=device, force_reset=False)
+    model = cls.load(path / "model.zip", env=venv, device=device, force_reset=False)
+    if isinstance(model, RecurrentPPO):
+        with open(path / LSTM_FILE, "rb") as fh:
+            saved = pickle.load(fh)
+        from sb3_contrib.common.recurrent.type_aliases import RNNStates
+
+        model._last_lstm_states = RNNStates(*(tuple(t.to(model.device) for t in pair) for pair in saved))
     model.tensorboard_log = tensorboard_log
     with open(path / "rng.pkl", "rb") as fh:
         set_rng_state(pickle.load(fh))  # after loading: building the policy draws weights
@@ -258,36 +313,60 @@ def load_latest(run_dir: Path, device: str, tensorboard_log: str | None, log=pri
     return None
 
 
+# Per-step scalars of the drop envs' info logged to TensorBoard each rollout (mean over
+# the rollout's steps and members), besides the task score (validation.TASK_SCORE_KEYS).
+INFO_SCALARS = ("dominant_lobes", "measured_ratio")
+
+
 class TrainingCallback(BaseCallback):
-    """Logs finished training episodes, shows a tqdm bar and checkpoints every
-    ``every`` steps (rounded up to whole rollouts, at a rollout's start)."""
+    """Logs finished training episodes, shows a tqdm bar, checkpoints every ``every``
+    steps (rounded up to whole rollouts, at a rollout's start) and logs the task's own
+    scalars to TensorBoard each rollout: ``task/score`` (the env's task score),
+    ``task/dominant_lobes``, ``task/measured_ratio`` (where the info has them) and
+    ``task/success_rate`` (``is_success`` at the end of the rollout's episodes)."""
 
     def __init__(self, run_dir: Path, total: int, every: int, episodes: list[dict], extra_state,
-                 progress: bool = True):
+                 progress: bool = True, desc: str = "PPO"):
         super().__init__()
         self.run_dir, self.total, self.every = Path(run_dir), total, every
-        self.episodes, self.extra_state, self.progress = episodes, extra_state, progress
+        self.episodes, self.extra_state, self.progress, self.desc = episodes, extra_state, progress, desc
         self.last_checkpoint = None
         self.bar = None
+        self._sums, self._counts, self._successes = {}, {}, []
 
     def _on_training_start(self) -> None:
         self.last_checkpoint = self.num_timesteps
         if self.progress:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc="PPO", dynamic_ncols=True,
-                            mininterval=1.0)
+            self.bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc=self.desc,
+                            dynamic_ncols=True, mininterval=1.0)
 
     def _on_rollout_start(self) -> None:
         if self.num_timesteps - self.last_checkpoint >= self.every:
             save_checkpoint(self.run_dir, self.model, self.episodes, self.extra_state(), at_rollout_start=True)
             self.last_checkpoint = self.num_timesteps
+        self._sums, self._counts, self._successes = {}, {}, []
+
+    def _add(self, name: str, value) -> None:
+        self._sums[name] = self._sums.get(name, 0.0) + float(value)
+        self._counts[name] = self._counts.get(name, 0) + 1
 
     def _on_step(self) -> bool:
+        from .validation import task_score_key
+
         for info in self.locals["infos"]:
+            key = task_score_key(info)
+            if key is not None:
+                self._add("score", info[key])
+            for name in INFO_SCALARS:
+                if name in info:
+                    self._add(name, info[name])
             ep = info.get("episode")
             if ep is not None:
                 self.episodes.append({"timesteps": self.num_timesteps, "return": float(ep["r"]), "length": int(ep["l"])})
+                if "is_success" in info:
+                    self._successes.append(bool(info["is_success"]))
         if self.bar is not None:
             self.bar.update(self.num_timesteps - self.bar.n)
             if self.episodes and self.n_calls % 20 == 0:
@@ -295,41 +374,76 @@ class TrainingCallback(BaseCallback):
                 self.bar.set_postfix(episode_return=f"{np.mean(recent):.1f}", refresh=False)
         return True
 
+    def _on_rollout_end(self) -> None:
+        for name, total in self._sums.items():
+            self.logger.record(f"task/{name}", total / self._counts[name])
+        if self._successes:
+            self.logger.record("task/success_rate", float(np.mean(self._successes)))
+
     def _on_training_end(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-class PPOPolicy:
-    """A trained model acting deterministically, its observations normalised with the
-    training statistics (frozen)."""
+class TrainedPolicy:
+    """A trained PPO or RecurrentPPO model acting deterministically over a batch of n
+    episodes, with the protocol of agents.baselines (``name``, ``start(n, env)``,
+    ``act(obs, info) -> (n, 2)``): observations (a Box array or a dict of arrays)
+    normalised with the training statistics (frozen); for RecurrentPPO the LSTM states of
+    the n members carried from step to step, zero at :meth:`start`.
 
-    def __init__(self, model: PPO, normalize: VecNormalize | None, name: str = "ppo"):
-        self.model, self.normalize, self.name = model, normalize, name
+    ``act(obs, info, episode_start=mask)`` starts the LSTM state afresh for the members
+    of ``mask`` (a member whose episode was reset by an autoresetting env); the protocol's
+    callers run one episode per member and need not pass it."""
+
+    def __init__(self, model, normalize: VecNormalize | None, name: str | None = None):
+        self.model, self.normalize = model, normalize
+        self.recurrent = isinstance(model, RecurrentPPO)
+        self.name = name or algo_of(model)
+        self._state, self._starts = None, None
 
     def start(self, n: int, env=None) -> None:
-        pass
+        self._state, self._starts = None, np.ones(int(n), bool)
 
-    def act(self, obs, info) -> np.ndarray:
+    def act(self, obs, info=None, episode_start=None) -> np.ndarray:
         if self.normalize is not None:
             obs = self.normalize.normalize_obs(obs)
-        actions, _ = self.model.predict(obs, deterministic=True)
+        if not self.recurrent:
+            actions, _ = self.model.predict(obs, deterministic=True)
+            return actions
+        n = len(next(iter(obs.values()))) if isinstance(obs, dict) else len(obs)
+        if self._starts is None or len(self._starts) != n:
+            self.start(n)
+        starts = self._starts if episode_start is None else self._starts | np.asarray(episode_start, bool)
+        actions, self._state = self.model.predict(obs, state=self._state, episode_start=starts, deterministic=True)
+        self._starts = np.zeros(n, bool)
         return actions
 
 
-def load_policy(path: str | Path, device: str = "cpu") -> PPOPolicy:
-    """A train.py run folder (its final model, else its latest checkpoint), a checkpoint
-    folder or a model .zip (with vecnormalize.pkl beside it if it was normalised)."""
-    path = Path(path)
+PPOPolicy = TrainedPolicy  # the name this class had before RecurrentPPO
+
+
+def _resolve_model_path(path: Path) -> Path:
     if path.is_dir() and not (path / "model.zip").exists():
         ckpt = latest_checkpoint(path)
         if ckpt is None:
-            raise UserError(f"{str(path)!r} holds neither model.zip nor a checkpoint; give a train.py run folder")
+            raise UserError(f"{str(path)!r} holds neither model.zip nor a checkpoint; give a train.py run folder "
+                            f"(or its best/ folder)")
         path = ckpt
     zip_path = path / "model.zip" if path.is_dir() else path
     if not zip_path.exists():
-        raise UserError(f"{str(zip_path)!r} does not exist; give a train.py run folder or a model .zip")
-    model = PPO.load(zip_path, device=device)
+        raise UserError(f"{str(zip_path)!r} does not exist; give a train.py run folder, its best/ folder or a model .zip")
+    return zip_path
+
+
+def load_policy(path: str | Path, device: str = "cpu", name: str | None = None) -> TrainedPolicy:
+    """The policy of a train.py run folder (its final model, else its latest checkpoint),
+    its ``best/`` folder (the best validated model), a checkpoint folder or a model .zip
+    (with vecnormalize.pkl beside it if it was normalised); PPO or RecurrentPPO, as the
+    .zip says. ``name`` defaults to the algorithm (``ppo``, ``recurrent-ppo``)."""
+    zip_path = _resolve_model_path(Path(path))
+    cls = RecurrentPPO if algo_of_zip(zip_path) == "recurrent-ppo" else PPO
+    model = cls.load(zip_path, device=device)
     normalize = None
     stats = zip_path.parent / "vecnormalize.pkl"
     env_pkl = zip_path.parent / "env.pkl"
@@ -341,11 +455,11 @@ def load_policy(path: str | Path, device: str = "cpu") -> PPOPolicy:
             normalize = pickle.load(fh)["normalize"]
     if normalize is not None:
         normalize.training = False
-    return PPOPolicy(model, normalize)
+    return TrainedPolicy(model, normalize, name)
 
 
 def save_final(run_dir: Path, model: PPO) -> None:
-    """The final model and its VecNormalize statistics (without the env)."""
+    """The model and its VecNormalize statistics (without the env) into ``run_dir``."""
     model.save(Path(run_dir) / "model.zip")
     norm = model.get_vec_normalize_env()
     if norm is not None:

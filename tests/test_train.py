@@ -39,7 +39,7 @@ def _config(tmp_path: Path, use_sde: bool = False) -> Path:
 
 def _args(config: Path, out: Path, *extra) -> list[str]:
     return ["--env", ENV, "--config", str(config), "--out", str(out), "--checkpoint-every", str(ROLLOUT),
-            "--eval-episodes", "2", "--no-progress", *extra]
+            "--eval-episodes", "2", "--no-progress", "--no-baseline", *extra]
 
 
 def _params(path: Path) -> dict:
