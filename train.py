@@ -267,7 +267,8 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         if resume:
             log(f"{run_dir} has no checkpoint yet; starting it from step 0")
         run_dir.mkdir(parents=True, exist_ok=True)
-        model = ppo.build_model(cfg, ppo.wrap_env(venv, cfg), run["seed"], device, tb, algo)
+        adapted = cfg.for_spaces(algo, venv.observation_space)  # a Dict observation: MultiInput, goals raw
+        model = ppo.build_model(adapted, ppo.wrap_env(venv, adapted), run["seed"], device, tb, algo)
         episodes, wall_before, rows = [], 0.0, []
         _write_atomic(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
     t0 = time.perf_counter()

@@ -47,3 +47,16 @@ drop_env/DropPolygon-v0:
   policy_kwargs:
     net_arch: [64, 64]
     log_std_init: -1.0
+
+# RecurrentPPO (sb3-contrib; train.py --algo recurrent-ppo). Blocks keyed
+# `recurrent-ppo:<id>`, which rl_zoo3 never looks up; `recurrent-ppo:default` serves ids
+# without one. The LSTM (one layer, its own for the critic) sees the observation history,
+# which the Box observation summarises only over the last control interval.
+recurrent-ppo:default: &recurrent
+  <<: *default
+  policy: MlpLstmPolicy
+  policy_kwargs:
+    net_arch: [64]
+    lstm_hidden_size: 32
+    n_lstm_layers: 1
+    enable_critic_lstm: true
