@@ -69,7 +69,8 @@ class Args:
     eval_every: int | None = field(default=None, metadata={
         "help": "env steps between validations (rounded up to whole rollouts; default: 4 per run)"})
     val_episodes: int = field(default=8, metadata={"help": "episodes of each validation (seeds 500000 + e)"})
-    eval_episodes: int = field(default=16, metadata={"help": "episodes of the final evaluation"})
+    eval_episodes: int = field(default=16, metadata={
+        "help": "episodes of the final evaluation on the test seeds (0: none, and no --baseline)"})
     baseline: bool = field(default=True, metadata={"help": "compare the final model with the best constant forcing"})
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
@@ -110,8 +111,9 @@ def _check_common(args: Args) -> None:
     if args.timesteps is not None and args.timesteps < 1:
         raise UserError(f"--timesteps {args.timesteps} must be >= 1 (the run's total of env steps)")
     for name in ("checkpoint_every", "eval_episodes", "val_episodes", "eval_every"):
-        if getattr(args, name) is not None and getattr(args, name) < 1:
-            raise UserError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
+        low = 0 if name == "eval_episodes" else 1
+        if getattr(args, name) is not None and getattr(args, name) < low:
+            raise UserError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= {low}")
     device = args.device
     if device not in ("auto", "cpu") and not (device == "cuda" or device.startswith("cuda:") and device[5:].isdigit()):
         raise UserError(f"--device {device!r}: use auto, cpu, cuda or cuda:N")
@@ -304,28 +306,30 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     ppo.save_final(run_dir, model)
     ppo.write_episodes(run_dir / "episodes.csv", episodes)
     plot_runs({name: [episodes]}, run_dir / "learning_curve.png", f"{run['env']} seed {run['seed']}")
-    policy = ppo.TrainedPolicy(model, model.get_vec_normalize_env())
-    result = evaluate(run["env"], [policy], run["eval_episodes"], env_kwargs, progress=progress)
-    (run_dir / "eval.json").write_text(json.dumps(result, indent=2))
     best = validation.best
     summary = {"env": run["env"], "algo": algo, "seed": run["seed"], "timesteps": model.num_timesteps, "wall_s": wall,
-               "env_steps_per_s": model.num_timesteps / wall if wall > 0 else None,
-               "episodes": len(episodes), "eval_mean": result["mean"], "eval_std": result["std"],
-               "eval_iqm": result["iqm"], "device": device,
+               "env_steps_per_s": model.num_timesteps / wall if wall > 0 else None, "episodes": len(episodes),
+               "eval_mean": None, "eval_std": None, "eval_iqm": None, "device": device,
                "validations": len(validation.rows), "best_validation": best}
-    reference = None
-    if run.get("baseline", True):
-        from agents.constant_reference import best_constant
+    result = reference = None
+    if run["eval_episodes"]:
+        policy = ppo.TrainedPolicy(model, model.get_vec_normalize_env())
+        result = evaluate(run["env"], [policy], run["eval_episodes"], env_kwargs, progress=progress)
+        (run_dir / "eval.json").write_text(json.dumps(result, indent=2))
+        summary.update(eval_mean=result["mean"], eval_std=result["std"], eval_iqm=result["iqm"])
+        if run.get("baseline", True):
+            from agents.constant_reference import best_constant
 
-        reference = best_constant(run["env"], env_kwargs, run["eval_episodes"], run_dir.parent / "cache",
-                                  progress=progress)
-        summary["best_constant"] = {k: reference[k] for k in ("a", "f", "mean", "std", "iqm", "episodes")}
+            reference = best_constant(run["env"], env_kwargs, run["eval_episodes"], run_dir.parent / "cache",
+                                      progress=progress)
+            summary["best_constant"] = {k: reference[k] for k in ("a", "f", "mean", "std", "iqm", "episodes")}
     # written last: its presence says the run is finished
     _write_atomic(run_dir / "train.json", json.dumps(summary, indent=2))
     model.get_env().close()
+    scored = (f"eval return {result['mean']:.2f} ± {result['std']:.2f} (IQM {result['iqm']:.2f}, "
+              f"{result['episodes']} episodes)" if result is not None else "no evaluation")
     print(f"{run['env']} {algo} seed {run['seed']}: {model.num_timesteps} steps in {wall:.0f} s "
-          f"({summary['env_steps_per_s']:.0f} env steps/s); eval return {result['mean']:.2f} ± {result['std']:.2f} "
-          f"(IQM {result['iqm']:.2f}, {result['episodes']} episodes) -> {run_dir}")
+          f"({summary['env_steps_per_s']:.0f} env steps/s); {scored} -> {run_dir}")
     if best is not None:
         print(f"best validation: return {best['mean_return']:.2f} at step {best['steps']} "
               f"(task score {best['task_score']:.3f}) -> {run_dir / 'best'}")
