@@ -49,8 +49,12 @@ import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from agents.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs
-from agents.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig
+# before the drop kernel first runs: see agents/ppo.py (numba's OpenMP workers would spin
+# and starve PPO's torch work between env steps)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from agents.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs  # noqa: E402
+from agents.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig  # noqa: E402
 
 
 @dataclass

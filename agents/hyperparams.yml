@@ -50,13 +50,18 @@ drop_env/DropPolygon-v0:
 
 # RecurrentPPO (sb3-contrib; train.py --algo recurrent-ppo). Blocks keyed
 # `recurrent-ppo:<id>`, which rl_zoo3 never looks up; `recurrent-ppo:default` serves ids
-# without one. The LSTM (one layer, its own for the critic) sees the observation history,
-# which the Box observation summarises only over the last control interval.
+# without one. The LSTM (one layer) sees the observation history, which the Box
+# observation summarises only over the last control interval. sb3-contrib's update steps
+# through each minibatch's sequences one time step at a time in Python, so its cost grows
+# with the number of minibatches: 2 minibatches of 1024 steps and 4 epochs keep it near
+# PPO's; the critic gets no LSTM of its own (half the recurrent work).
 recurrent-ppo:default: &recurrent
   <<: *default
   policy: MlpLstmPolicy
+  batch_size: 1024
+  n_epochs: 4
   policy_kwargs:
     net_arch: [64]
     lstm_hidden_size: 32
     n_lstm_layers: 1
-    enable_critic_lstm: true
+    enable_critic_lstm: false

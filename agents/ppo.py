@@ -26,15 +26,21 @@ import random
 import shutil
 from pathlib import Path
 
-import numpy as np
-import torch
-from sb3_contrib import RecurrentPPO
-from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+# numba's OpenMP workers spin for a while after each parallel kernel call; with as many
+# workers as cores they starve the torch work between env steps (the policy's forward
+# passes and the whole update). Passive waiting hands the cores back at once. The OpenMP
+# runtime reads this when it loads, at the first parallel kernel call: set it before.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from .env_factory import UserError
-from .hyperparams import PPOConfig, check_algo
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from sb3_contrib import RecurrentPPO  # noqa: E402
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
+
+from .env_factory import UserError  # noqa: E402
+from .hyperparams import PPOConfig, check_algo  # noqa: E402
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder
