@@ -9,7 +9,7 @@ import gymnasium as gym
 
 import drop_env  # noqa: F401  (registers the drop ids)
 
-DEFAULT_ENV = "drop_env/DropLocking-v0"
+DEFAULT_ENV = "drop_env/DropPolygon-v1"
 
 
 class UserError(ValueError):

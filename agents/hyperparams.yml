@@ -48,6 +48,38 @@ drop_env/DropPolygon-v0:
     net_arch: [64, 64]
     log_std_init: -1.0
 
+# v1 (the lower action box, 150-step episodes of 4 time units each, 750 steps for Shape).
+# A polygon or a lock builds up over tens of steps, longer than gamma 0.95's horizon of
+# ~20: gamma 0.98 (0.99 for Shape's 750-step episodes with goal switches). On
+# DropPolygon-v1, lr 3e-4, gamma 0.98 and log_std_init -1 beat the best constant forcing
+# of a 5 x 7 grid within the 40960 steps of `python train.py` (eval.json, seed 0), where
+# lr 2.9e-3 with clip 0.3 (the best of a 6 x 15k agents.search on one seed) only matched it.
+drop_env/DropPolygon-v1:
+  <<: *default
+  gamma: 0.98
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+
+# As on v0: the lock score stays 0 until a forcing has been held for many steps, which
+# gSDE's exploration (one noise matrix per rollout) does and a fresh draw each step does not.
+drop_env/DropLocking-v1:
+  <<: *default
+  gamma: 0.98
+  use_sde: true
+  sde_sample_freq: -1
+
+# Goal-conditioned (Dict observation): the MultiInput policy; only `observation` is
+# normalised, the goal one-hots are passed as they are.
+drop_env/DropShape-v1:
+  <<: *default
+  policy: MultiInputPolicy
+  gamma: 0.99
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    norm_obs_keys: [observation]
+
 # RecurrentPPO (sb3-contrib; train.py --algo recurrent-ppo). Blocks keyed
 # `recurrent-ppo:<id>`, which rl_zoo3 never looks up; `recurrent-ppo:default` serves ids
 # without one. The LSTM (one layer) sees the observation history, which the Box
@@ -65,3 +97,28 @@ recurrent-ppo:default: &recurrent
     lstm_hidden_size: 32
     n_lstm_layers: 1
     enable_critic_lstm: false
+
+recurrent-ppo:drop_env/DropPolygon-v1:
+  <<: *recurrent
+  gamma: 0.98
+  policy_kwargs:
+    net_arch: [64]
+    lstm_hidden_size: 32
+    n_lstm_layers: 1
+    enable_critic_lstm: false
+    log_std_init: -1.0
+
+recurrent-ppo:drop_env/DropLocking-v1:
+  <<: *recurrent
+  gamma: 0.98
+  use_sde: true
+  sde_sample_freq: -1
+
+recurrent-ppo:drop_env/DropShape-v1:
+  <<: *recurrent
+  policy: MultiInputLstmPolicy
+  gamma: 0.99
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    norm_obs_keys: [observation]

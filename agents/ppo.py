@@ -41,6 +41,7 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E
 
 from .env_factory import UserError  # noqa: E402
 from .hyperparams import PPOConfig, check_algo  # noqa: E402
+from .task_info import INFO_SCALARS, task_score_key  # noqa: E402
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder
@@ -319,11 +320,6 @@ def load_latest(run_dir: Path, device: str, tensorboard_log: str | None, log=pri
     return None
 
 
-# Per-step scalars of the drop envs' info logged to TensorBoard each rollout (mean over
-# the rollout's steps and members), besides the task score (validation.TASK_SCORE_KEYS).
-INFO_SCALARS = ("dominant_lobes", "measured_ratio")
-
-
 class TrainingCallback(BaseCallback):
     """Logs finished training episodes, shows a tqdm bar, checkpoints every ``every``
     steps (rounded up to whole rollouts, at a rollout's start) and logs the task's own
@@ -359,8 +355,6 @@ class TrainingCallback(BaseCallback):
         self._counts[name] = self._counts.get(name, 0) + 1
 
     def _on_step(self) -> bool:
-        from .validation import task_score_key
-
         for info in self.locals["infos"]:
             key = task_score_key(info)
             if key is not None:

@@ -25,18 +25,12 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from .env_factory import make_eval_env
+from .task_info import task_score_key
 
 VALIDATION_SEED = 500_000
 BEST = "best"
 VALIDATION_CSV = "validation.csv"
 FIELDS = ("steps", "mean_return", "std_return", "task_score", "success_rate", "blow_ups")
-# The env's own task score, by the first of these keys its info holds (reward_task, what
-# every drop env reports, otherwise).
-TASK_SCORE_KEYS = ("polygon_share", "lock_score", "target_share", "reward_task")
-
-
-def task_score_key(info: dict) -> str | None:
-    return next((k for k in TASK_SCORE_KEYS if k in info), None)
 
 
 class Validator:
