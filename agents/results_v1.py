@@ -66,8 +66,7 @@ class Plan:
     cma_sigma: float = 0.05
     env_kwargs: dict = field(default_factory=dict)
     cache: str = "runs/results/v1"  # relative paths are from the checkout's root
-    # RecurrentPPO's budget per run: its updates cost tens of times PPO's per step on CPU
-    timesteps_recurrent: int | None = 4096
+    timesteps_recurrent: int | None = None  # RecurrentPPO's budget per run (None: timesteps)
 
     def budget(self, algo: str) -> int:
         """Env steps per training run of ``algo``."""
@@ -517,8 +516,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ids", nargs="+", default=list(IDS), help="env ids of the v1 study")
     p.add_argument("--learners", nargs="+", default=list(LEARNERS), help="ppo and/or recurrent-ppo")
     p.add_argument("--jobs", type=int, default=plan.jobs, help="tasks (processes) at once")
-    p.add_argument("--timesteps-recurrent", type=int, default=plan.timesteps_recurrent,
-                   help="RecurrentPPO's env steps per run (default 4096; 0: as --timesteps)")
+    p.add_argument("--timesteps-recurrent", type=int, default=plan.timesteps_recurrent or 0,
+                   help="RecurrentPPO's env steps per run (default 0: as --timesteps)")
     p.add_argument("--grid", default="x".join(map(str, plan.grid)), help="NAxNF constant forcings")
     p.add_argument("--grid-episodes", type=int, default=plan.grid_episodes, help="training episodes per grid cell")
     p.add_argument("--segments", type=int, default=plan.segments, help="segments of an open-loop schedule")
