@@ -192,3 +192,38 @@ def test_hyperparameter_blocks_per_algorithm(tmp_path):
 def test_unknown_algo_exits_2(capsys):
     assert train.main(["--algo", "sac", "--no-progress"]) == 2
     assert "--algo 'sac' is not one of ['ppo', 'recurrent-ppo']" in capsys.readouterr().err
+
+
+def test_v1_blocks_and_the_default_env():
+    from agents.env_factory import DEFAULT_ENV
+
+    assert DEFAULT_ENV == "drop_env/DropPolygon-v1"
+    for algo, policy in (("ppo", "MultiInputPolicy"), ("recurrent-ppo", "MultiInputLstmPolicy")):
+        shape = PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropShape-v1", algo)
+        assert shape.policy == policy and shape.normalize["norm_obs_keys"] == ["observation"]
+        assert PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropLocking-v1", algo).use_sde
+        assert PPOConfig.from_file(DEFAULT_FILE, DEFAULT_ENV, algo).policy_kwargs["log_std_init"] == -1.0
+
+
+@pytest.mark.parametrize("algo", ["ppo", "recurrent-ppo"])
+def test_goal_conditioned_drop_env_trains_and_logs_its_goal_scalars(algo, tmp_path):
+    """DropShape-v1 (Dict observation, target_share and is_success in info) through train.py,
+    on 8-step episodes of 0.4 time units."""
+    config = tmp_path / "shape.yml"
+    shape = {**TINY, "n_timesteps": 64, "env_kwargs": {"control_interval": 0.4, "max_episode_steps": 8}}
+    policy = {"ppo": MLP, "recurrent-ppo": LSTM}[algo]
+    config.write_text(yaml.safe_dump({("" if algo == "ppo" else "recurrent-ppo:") + "drop_env/DropShape-v1":
+                                      {**shape, **policy}}))
+    out = tmp_path / "run"
+    assert train.main(_args(config, out, algo, "drop_env/DropShape-v1")) == 0
+    loaded = ppo.load_policy(out)
+    assert "MultiInput" in type(loaded.model.policy).__name__
+    assert set(loaded.normalize.obs_rms) == {"observation"}
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for events in (out / "tb").rglob("events.out.tfevents.*"):
+        acc = EventAccumulator(str(events))
+        acc.Reload()
+        tags |= set(acc.Tags()["scalars"])
+    assert {"task/score", "task/success_rate", "validation/mean_return", "validation/success_rate"} <= tags
