@@ -207,7 +207,7 @@ def test_resume_options_are_checked(extra, message, runs, tmp_path, capsys):
 
 @pytest.mark.parametrize("extra, message", [
     (["--env", "drop_env/Nope-v0"], "--env 'drop_env/Nope-v0' is not a registered Gymnasium id"),
-    (["--env-kwargs", "target_ratio=0"], "target_ratio=0 must be an integer >= 1"),
+    (["--env-kwargs", "target_lobes=0"], "target_lobes=0 must be an integer >= 1"),  # of the default env, DropPolygon-v1
     (["--env-kwargs", "{bad json"], "is not valid JSON"),
     (["--env-kwargs", "no_such_option=1"], "unknown keyword argument(s) ['no_such_option']"),
     (["--config", "/no/such.yml"], "--config '/no/such.yml' is not a file"),
