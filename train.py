@@ -21,7 +21,8 @@ Writes into the run folder (``--out``, default runs/<env>-<algo>-s<seed>-<time>/
                          validation and the best constant forcing's evaluation
     tb/                  TensorBoard logs (tensorboard --logdir runs): SB3's and task/*, validation/*
 
-Every --eval-every env steps (default: four times a run, in whole rollouts) and at the end
+Every --eval-every env steps (default: four times a run, in whole rollouts, fewer where
+episodes are so long that validating would cost over a quarter of training) and at the end
 the policy is validated deterministically on --val-episodes episodes seeded 500000 + e
 (agents.validation), disjoint from the training seeds and the test seeds of
 agents.evaluate; validation does not change training. The final model is then evaluated
@@ -71,7 +72,8 @@ class Args:
     resume: str | None = field(default=None, metadata={"help": "continue the run in this folder from its last checkpoint"})
     checkpoint_every: int = field(default=8192, metadata={"help": "env steps between checkpoints (rounded up to whole rollouts)"})
     eval_every: int | None = field(default=None, metadata={
-        "help": "env steps between validations (rounded up to whole rollouts; default: 4 per run)"})
+        "help": "env steps between validations (rounded up to whole rollouts; default: 4 per run, fewer when "
+                "validating would cost over a quarter of training's env calls)"})
     val_episodes: int = field(default=8, metadata={"help": "episodes of each validation (seeds 500000 + e)"})
     eval_episodes: int = field(default=16, metadata={
         "help": "episodes of the final evaluation on the test seeds (0: none, and no --baseline)"})
@@ -258,7 +260,10 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
     loaded = ppo.load_latest(run_dir, device, tb, log) if resume else None
     if run.get("eval_every") is None:  # fixed at the start: an extended run keeps its schedule
-        run["eval_every"] = every_default(total, cfg.rollout_steps)
+        import gymnasium
+
+        steps = env_kwargs.get("max_episode_steps") or gymnasium.spec(run["env"]).max_episode_steps
+        run["eval_every"] = every_default(total, cfg.rollout_steps, cfg.n_envs, steps)
     if loaded is not None:
         model, episodes, state, ckpt = loaded
         if model.num_timesteps > total:

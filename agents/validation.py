@@ -140,6 +140,13 @@ class ValidationCallback(BaseCallback):
         return row
 
 
-def every_default(total: int, rollout: int, validations: int = 4) -> int:
-    """Env steps between validations: ``validations`` per run, in whole rollouts."""
+def every_default(total: int, rollout: int, n_envs: int = 1, episode_steps: int | None = None,
+                  validations: int = 4, share: float = 0.25) -> int:
+    """Env steps between validations, in whole rollouts: ``validations`` a run (the last at
+    the end), fewer where episodes are long. A validation costs one episode's steps of
+    batched env calls whatever its number of episodes, training ``total / n_envs`` of them:
+    the count is cut so that validating costs at most ``share`` of training's env calls
+    (at least the final validation is always made)."""
+    if episode_steps:
+        validations = max(1, min(validations, int(share * total / n_envs / episode_steps)))
     return max(1, math.ceil(total / validations / rollout)) * rollout

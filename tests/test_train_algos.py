@@ -21,6 +21,7 @@ import train  # noqa: E402
 from agents import ppo  # noqa: E402
 from agents.evaluate import evaluate  # noqa: E402
 from agents.hyperparams import DEFAULT_FILE, PPOConfig  # noqa: E402
+from agents.validation import read_rows  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 GOAL = goal_env.register()
@@ -65,7 +66,8 @@ def _assert_same_parameters(a: Path, b: Path) -> None:
 def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     config = _config(tmp_path)
     straight, out = tmp_path / "straight", tmp_path / "interrupted"
-    assert train.main(_args(config, straight, "recurrent-ppo")) == 0
+    # validating every rollout: the resumed run redoes the validations after its checkpoint
+    assert train.main(_args(config, straight, "recurrent-ppo", ENV, "--eval-every", "64")) == 0
     real_step = ppo.TrainingCallback._on_step
 
     def interrupting(self):
@@ -75,7 +77,8 @@ def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch)
 
     with monkeypatch.context() as m:
         m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
-        assert train.main(_args(config, out, "recurrent-ppo")) == 130
+        assert train.main(_args(config, out, "recurrent-ppo", ENV, "--eval-every", "64")) == 130
+    assert [r["steps"] for r in read_rows(out / "validation.csv")] == [64, 128]
     ckpt = ppo.latest_checkpoint(out)
     assert ckpt.name == f"step-{2 * ROLLOUT:09d}" and (ckpt / ppo.LSTM_FILE).exists()
     # mid-episode (10-step episodes, 16-step rollouts): the LSTM states are not zero
@@ -88,6 +91,7 @@ def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch)
     _assert_same_parameters(straight / "model.zip", out / "model.zip")
     assert ppo.read_episodes(out / "episodes.csv") == ppo.read_episodes(straight / "episodes.csv")
     assert (out / "validation.csv").read_text() == (straight / "validation.csv").read_text()
+    assert [r["steps"] for r in read_rows(out / "validation.csv")] == [64, 128, 192]
 
 
 def test_resume_without_the_lstm_states_is_not_exact(tmp_path, monkeypatch):

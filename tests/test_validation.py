@@ -123,6 +123,11 @@ def test_every_default_is_four_validations_in_whole_rollouts():
     assert validation.every_default(40960, 2048) == 10240
     assert validation.every_default(15000, 2048) == 4096
     assert validation.every_default(100, 2048) == 2048
+    # DropPolygon-v1 (150-step episodes, 16 members): 4 validations cost 600 of training's 2560 env calls
+    assert validation.every_default(40960, 2048, 16, 150) == 10240
+    # DropShape-v1 (750 steps): one validation is already 29 % of 2560: only the final one
+    assert validation.every_default(40960, 2048, 16, 750) == 40960
+    assert validation.every_default(200_000, 2048, 16, 750) == 2048 * 25  # 4 of them in 12 500 calls
 
 
 def _scalars(run_dir: Path) -> dict:
