@@ -50,12 +50,14 @@ drop_env/DropPolygon-v0:
 
 # v1 (the lower action box, 150-step episodes of 4 time units each, 750 steps for Shape).
 # A polygon or a lock builds up over tens of steps, longer than gamma 0.95's horizon of
-# ~20: gamma 0.98 (0.99 for Shape's 750-step episodes with goal switches). On
-# DropPolygon-v1, lr 3e-4, gamma 0.98 and log_std_init -1 beat the best constant forcing
-# of a 5 x 7 grid within the 40960 steps of `python train.py` (eval.json, seed 0), where
-# lr 2.9e-3 with clip 0.3 (the best of a 6 x 15k agents.search on one seed) only matched it.
+# ~20: gamma 0.98 (0.99 for Shape's 750-step episodes with goal switches). DropPolygon-v1
+# at 40960 steps, seeds 0-2, final model on the 16 test episodes against the best constant
+# forcing of a 5 x 7 grid (142.4): lr 3e-4 gave 143.5, 142.4 and 61.6 (seed 2's policy
+# collapsed in its last rollouts), lr 1.5e-4 gave 139.4, 141.2, 140.7: the steadier one.
+# log_std_init -1 (a narrow initial policy) keeps the forcing that builds the polygon.
 drop_env/DropPolygon-v1:
   <<: *default
+  learning_rate: 1.5e-4
   gamma: 0.98
   policy_kwargs:
     net_arch: [64, 64]
