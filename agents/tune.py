@@ -188,7 +188,7 @@ def _command(setup: Setup, hp: dict, seed: int, run_dir: Path) -> list[str]:
     os.replace(tmp, cfg_file)
     return ["--env", setup.env, "--seed", str(seed), "--config", str(cfg_file), "--out", str(run_dir),
             "--timesteps", str(setup.timesteps), "--checkpoint-every", str(setup.checkpoint_every),
-            "--eval-episodes", str(setup.eval_episodes)]
+            "--eval-episodes", str(setup.eval_episodes), "--no-baseline"]  # tune.json compares the trials
 
 
 def trial(config: dict, setup: Setup) -> None:
