@@ -35,7 +35,6 @@ import yaml
 from .env_factory import UserError, check_env_id
 from .hyperparams import ALGOS, DEFAULT_FILE, PPOConfig, block_keys
 
-ROOT = Path(__file__).resolve().parents[1]
 OUT = Path("runs/results/search")
 # name: (kind, arguments); kinds: log (log-uniform float), float (uniform), choice
 COMMON = {
