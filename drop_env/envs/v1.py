@@ -5,7 +5,7 @@ v0 acts on a′ ∈ [0, 8], f′ ∈ [1, 2] for 100 time units, where constant f
 ever builds the 8-lobed drop. The tongue map (docs/TONGUES.md) puts the other polygons
 at lower frequencies and shows they take hundreds of time units to build up, so v1 acts
 on a lower box for longer, with a larger step (RK4 at dt = 0.04, checked against
-dt = 0.001 by benchmarks/bench_v1_step_check.py) and longer control intervals.
+dt = 0.001 by benchmarks/v1_step_check.py) and longer control intervals.
 """
 from __future__ import annotations
 
@@ -21,14 +21,18 @@ F_RANGE = (0.55, 1.0)
 DT = 0.04
 CONTROL_INTERVAL = 4.0  # 100 substeps of dt
 
+# The control cost keeps the best reward off the box's edge (the 8-lobe share and the
+# ratio-2 score still rise towards a′ = 6); folding, part of this box, ends an episode.
 _COMMON = dict(
     integrator="rk4", dt=DT, control_interval=CONTROL_INTERVAL, a_range=A_RANGE, f_range=F_RANGE,
     control_cost=0.1, instability_penalty=10.0, stability=Stability(detect_folding=True),
 )
 
+# Default targets: the reachable ones where the best constant beats a random policy most.
 POLYGON = dict(_COMMON, sample_every=2, target_lobes=8, success_threshold=0.5)
 LOCKING = dict(_COMMON, sample_every=1, target_ratio=1, success_threshold=0.5)
 SHAPE = dict(_COMMON, sample_every=2, goals=REACHABLE_LOBES, hold_range=(800.0, 1200.0), success_threshold=0.5)
 
+# Polygons build over hundreds of time units; a shape episode holds two or three targets.
 EPISODE_TIME = {"polygon": 600.0, "locking": 600.0, "shape": 3000.0}
 MAX_EPISODE_STEPS = {name: round(t / CONTROL_INTERVAL) for name, t in EPISODE_TIME.items()}
