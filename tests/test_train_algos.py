@@ -21,6 +21,7 @@ import train  # noqa: E402
 from agents import ppo  # noqa: E402
 from agents.evaluate import evaluate  # noqa: E402
 from agents.hyperparams import DEFAULT_FILE, PPOConfig  # noqa: E402
+from agents.validation import read_rows  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 GOAL = goal_env.register()
@@ -65,7 +66,8 @@ def _assert_same_parameters(a: Path, b: Path) -> None:
 def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     config = _config(tmp_path)
     straight, out = tmp_path / "straight", tmp_path / "interrupted"
-    assert train.main(_args(config, straight, "recurrent-ppo")) == 0
+    # validating every rollout: the resumed run redoes the validations after its checkpoint
+    assert train.main(_args(config, straight, "recurrent-ppo", ENV, "--eval-every", "64")) == 0
     real_step = ppo.TrainingCallback._on_step
 
     def interrupting(self):
@@ -75,7 +77,8 @@ def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch)
 
     with monkeypatch.context() as m:
         m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
-        assert train.main(_args(config, out, "recurrent-ppo")) == 130
+        assert train.main(_args(config, out, "recurrent-ppo", ENV, "--eval-every", "64")) == 130
+    assert [r["steps"] for r in read_rows(out / "validation.csv")] == [64, 128]
     ckpt = ppo.latest_checkpoint(out)
     assert ckpt.name == f"step-{2 * ROLLOUT:09d}" and (ckpt / ppo.LSTM_FILE).exists()
     # mid-episode (10-step episodes, 16-step rollouts): the LSTM states are not zero
@@ -88,6 +91,7 @@ def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch)
     _assert_same_parameters(straight / "model.zip", out / "model.zip")
     assert ppo.read_episodes(out / "episodes.csv") == ppo.read_episodes(straight / "episodes.csv")
     assert (out / "validation.csv").read_text() == (straight / "validation.csv").read_text()
+    assert [r["steps"] for r in read_rows(out / "validation.csv")] == [64, 128, 192]
 
 
 def test_resume_without_the_lstm_states_is_not_exact(tmp_path, monkeypatch):
@@ -192,3 +196,38 @@ def test_hyperparameter_blocks_per_algorithm(tmp_path):
 def test_unknown_algo_exits_2(capsys):
     assert train.main(["--algo", "sac", "--no-progress"]) == 2
     assert "--algo 'sac' is not one of ['ppo', 'recurrent-ppo']" in capsys.readouterr().err
+
+
+def test_v1_blocks_and_the_default_env():
+    from agents.env_factory import DEFAULT_ENV
+
+    assert DEFAULT_ENV == "drop_env/DropPolygon-v1"
+    for algo, policy in (("ppo", "MultiInputPolicy"), ("recurrent-ppo", "MultiInputLstmPolicy")):
+        shape = PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropShape-v1", algo)
+        assert shape.policy == policy and shape.normalize["norm_obs_keys"] == ["observation"]
+        assert PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropLocking-v1", algo).use_sde
+        assert PPOConfig.from_file(DEFAULT_FILE, DEFAULT_ENV, algo).policy_kwargs["log_std_init"] == -1.0
+
+
+@pytest.mark.parametrize("algo", ["ppo", "recurrent-ppo"])
+def test_goal_conditioned_drop_env_trains_and_logs_its_goal_scalars(algo, tmp_path):
+    """DropShape-v1 (Dict observation, target_share and is_success in info) through train.py,
+    on 8-step episodes of 0.4 time units."""
+    config = tmp_path / "shape.yml"
+    shape = {**TINY, "n_timesteps": 64, "env_kwargs": {"control_interval": 0.4, "max_episode_steps": 8}}
+    policy = {"ppo": MLP, "recurrent-ppo": LSTM}[algo]
+    config.write_text(yaml.safe_dump({("" if algo == "ppo" else "recurrent-ppo:") + "drop_env/DropShape-v1":
+                                      {**shape, **policy}}))
+    out = tmp_path / "run"
+    assert train.main(_args(config, out, algo, "drop_env/DropShape-v1")) == 0
+    loaded = ppo.load_policy(out)
+    assert "MultiInput" in type(loaded.model.policy).__name__
+    assert set(loaded.normalize.obs_rms) == {"observation"}
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for events in (out / "tb").rglob("events.out.tfevents.*"):
+        acc = EventAccumulator(str(events))
+        acc.Reload()
+        tags |= set(acc.Tags()["scalars"])
+    assert {"task/score", "task/success_rate", "validation/mean_return", "validation/success_rate"} <= tags
