@@ -38,7 +38,8 @@ _DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the f
     (score_q for q = 1, 2, 4, 8 below K), ``oscillation`` (s), ``strobes`` (in the window),
     ``a``, ``f``, ``time``, ``instability``.
 
-    Task keywords: ``target_ratio`` (default 1: the only ratio constant forcing reaches, docs/ENVIRONMENTS.md),
+    Task keywords: ``target_ratio`` (default 1 in v0, the only ratio constant forcing reaches in
+    its box; 2 in v1, docs/ENVIRONMENTS.md),
     ``lock_periods=16``, ``lock_tolerance=0.1``, ``response_floor=0.01``, ``layer=-1``,
     ``success_threshold=None`` (a number adds ``info["is_success"]``: lock score >= it).
 """ + _docs.EPISODE_END + _docs.ARGUMENTS + """

@@ -29,7 +29,8 @@ _DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` l
     ``lobe_shares`` (all k), ``deformation`` (rms Σ_k A_k, rest lengths), ``a``, ``f``,
     ``time``, ``instability``.
 
-    Task keywords: ``target_lobes`` (default 8: the only lobe count constant forcing reaches, docs/ENVIRONMENTS.md),
+    Task keywords: ``target_lobes`` (default 8 in v0, the only lobe count constant forcing reaches
+    in its box; 4 in v1, docs/ENVIRONMENTS.md),
     ``layer=-1``, ``deform_floor=0.01``, ``success_threshold=None`` (a number adds
     ``info["is_success"]``: share >= it).
 """ + _docs.EPISODE_END + _docs.ARGUMENTS + """

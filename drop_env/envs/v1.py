@@ -28,9 +28,14 @@ _COMMON = dict(
     control_cost=0.1, instability_penalty=10.0, stability=Stability(detect_folding=True),
 )
 
-# Default targets: the reachable ones where the best constant beats a random policy most.
-POLYGON = dict(_COMMON, sample_every=2, target_lobes=8, success_threshold=0.5)
-LOCKING = dict(_COMMON, sample_every=1, target_ratio=1, success_threshold=0.5)
+# Default targets: responses v0's box cannot reach, where a controller has something to
+# win. 8 lobes is the lattice's own shape, which a constant forcing holds from the first
+# steps (its episode mean is as high as its held share); 4 lobes has the widest tongue of
+# the other shapes and the highest held share, but a constant takes a large part of the
+# episode to build it up (docs/ENVIRONMENTS.md, the achievability table). Ratio 2 is the
+# parametric (period-doubled) response; ratio 1 is the forcing's own period.
+POLYGON = dict(_COMMON, sample_every=2, target_lobes=4, success_threshold=0.5)
+LOCKING = dict(_COMMON, sample_every=1, target_ratio=2, success_threshold=0.5)
 SHAPE = dict(_COMMON, sample_every=2, goals=REACHABLE_LOBES, hold_range=(800.0, 1200.0), success_threshold=0.5)
 
 # Polygons build over hundreds of time units; a shape episode holds two or three targets.
