@@ -48,39 +48,53 @@ drop_env/DropPolygon-v0:
     net_arch: [64, 64]
     log_std_init: -1.0
 
-# v1 (the lower action box, 150-step episodes of 4 time units each, 750 steps for Shape).
-# A polygon or a lock builds up over tens of steps, longer than gamma 0.95's horizon of
-# ~20: gamma 0.98 (0.99 for Shape's 750-step episodes with goal switches). DropPolygon-v1
-# at 40960 steps, seeds 0-2, final model on the 16 test episodes against the best constant
-# forcing of a 5 x 7 grid (142.4): lr 3e-4 gave 143.5, 142.4 and 61.6 (seed 2's policy
-# collapsed in its last rollouts), lr 1.5e-4 gave 139.4, 141.2, 140.7: the steadier one.
-# log_std_init -1 (a narrow initial policy) keeps the forcing that builds the polygon.
+# v1 (the lower action box, 150-step episodes of 4 time units each, 750 steps for Shape):
+# every v1 block is the winner of `python -m agents.search --id ID --algo ALGO --trials N
+# --timesteps 16384` (Optuna TPE over learning rate, gamma, entropy bonus, clipping, initial
+# exploration width and, for RecurrentPPO, the LSTM's width; scored on the validation
+# seeds; docs/BASELINES.md lists the trials). Locking keeps gSDE's exploration (one noise
+# matrix per rollout holds a forcing long enough for a lock to appear); Shape has the
+# MultiInput policies with only `observation` normalised (the goal one-hots pass as they are).
+
+# agents.search winner (6 trials x 16384 steps, seed 0, validation seeds)
 drop_env/DropPolygon-v1:
   <<: *default
-  learning_rate: 1.5e-4
-  gamma: 0.98
+  learning_rate: 0.000346
+  gamma: 0.95
+  ent_coef: 0.001
+  clip_range: 0.2
   policy_kwargs:
     net_arch: [64, 64]
-    log_std_init: -1.0
+    log_std_init: -1.1
 
-# As on v0: the lock score stays 0 until a forcing has been held for many steps, which
-# gSDE's exploration (one noise matrix per rollout) does and a fresh draw each step does not.
+# agents.search winner (4 trials x 16384 steps, seed 0, validation seeds)
 drop_env/DropLocking-v1:
   <<: *default
-  gamma: 0.98
   use_sde: true
   sde_sample_freq: -1
+  learning_rate: 0.000148
+  gamma: 0.9
+  ent_coef: 0.01
+  clip_range: 0.2
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.78
 
-# Goal-conditioned (Dict observation): the MultiInput policy; only `observation` is
-# normalised, the goal one-hots are passed as they are.
+# agents.search winner (4 trials x 16384 steps, seed 0, validation seeds)
 drop_env/DropShape-v1:
   <<: *default
   policy: MultiInputPolicy
-  gamma: 0.99
   normalize:
     norm_obs: true
     norm_reward: false
     norm_obs_keys: [observation]
+  learning_rate: 0.000647
+  gamma: 0.9
+  ent_coef: 0.01
+  clip_range: 0.1
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -0.942
 
 # RecurrentPPO (sb3-contrib; train.py --algo recurrent-ppo). Blocks keyed
 # `recurrent-ppo:<id>`, which rl_zoo3 never looks up; `recurrent-ppo:default` serves ids
@@ -100,27 +114,51 @@ recurrent-ppo:default: &recurrent
     n_lstm_layers: 1
     enable_critic_lstm: false
 
+# agents.search winner (6 trials x 16384 steps, seed 0, validation seeds)
 recurrent-ppo:drop_env/DropPolygon-v1:
   <<: *recurrent
-  gamma: 0.98
+  learning_rate: 0.00106
+  gamma: 0.9
+  ent_coef: 0.001
+  clip_range: 0.1
+  policy_kwargs:
+    net_arch: [64]
+    lstm_hidden_size: 16
+    n_lstm_layers: 1
+    enable_critic_lstm: false
+    log_std_init: -0.0754
+
+# agents.search winner (4 trials x 16384 steps, seed 0, validation seeds)
+recurrent-ppo:drop_env/DropLocking-v1:
+  <<: *recurrent
+  use_sde: true
+  sde_sample_freq: -1
+  learning_rate: 0.000194
+  gamma: 0.99
+  ent_coef: 0.01
+  clip_range: 0.1
+  policy_kwargs:
+    net_arch: [64]
+    lstm_hidden_size: 16
+    n_lstm_layers: 1
+    enable_critic_lstm: false
+    log_std_init: -1.76
+
+# agents.search winner (4 trials x 16384 steps, seed 0, validation seeds)
+recurrent-ppo:drop_env/DropShape-v1:
+  <<: *recurrent
+  policy: MultiInputLstmPolicy
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    norm_obs_keys: [observation]
+  learning_rate: 0.00107
+  gamma: 0.95
+  ent_coef: 0.01
+  clip_range: 0.2
   policy_kwargs:
     net_arch: [64]
     lstm_hidden_size: 32
     n_lstm_layers: 1
     enable_critic_lstm: false
-    log_std_init: -1.0
-
-recurrent-ppo:drop_env/DropLocking-v1:
-  <<: *recurrent
-  gamma: 0.98
-  use_sde: true
-  sde_sample_freq: -1
-
-recurrent-ppo:drop_env/DropShape-v1:
-  <<: *recurrent
-  policy: MultiInputLstmPolicy
-  gamma: 0.99
-  normalize:
-    norm_obs: true
-    norm_reward: false
-    norm_obs_keys: [observation]
+    log_std_init: -0.244
