@@ -38,9 +38,15 @@ class RandomPolicy:
 def forcing_to_action(env_id: str, a: float, f: float, env_kwargs: dict | None = None) -> np.ndarray:
     """The action in [-1, 1]² that the env maps to the forcing (a′, f′) (the inverse of
     its linear action mapping); a ValueError when (a′, f′) lies outside its ranges."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
     from drop_env.envs.config import EnvConfig, split_kwargs
 
-    cfg = EnvConfig(**split_kwargs(EnvConfig, dict(env_kwargs or {}))[0])
+    # the id's own defaults first (a v1 id has another box than v0), then the caller's
+    entry = gym.spec(env_id).entry_point
+    defaults = getattr(load_env_creator(entry) if isinstance(entry, str) else entry, "defaults", {})
+    cfg = EnvConfig(**split_kwargs(EnvConfig, {**defaults, **(env_kwargs or {})})[0])
     u = []
     for name, value, key, (lo, hi) in (("a′", a, "a_range", cfg.a_range), ("f′", f, "f_range", cfg.f_range)):
         if not lo <= value <= hi:

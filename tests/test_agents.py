@@ -88,6 +88,9 @@ def test_constant_forcing_maps_back_to_the_env_action():
     assert u.tolist() == [0.5, -0.5]
     with pytest.raises(ValueError, match="a′=9.0 is outside"):
         baselines.forcing_to_action(LOCK, 9.0, 1.5)
+    # a v1 id maps its own box, a′ ∈ [0, 6] × f′ ∈ [0.55, 1.0], not v0's
+    np.testing.assert_allclose(baselines.forcing_to_action("drop_env/DropPolygon-v1", 2.5, 0.825),
+                               [-1 / 6, 2 / 9], rtol=1e-6)
 
 
 def test_grid_search_returns_the_best_cell():
