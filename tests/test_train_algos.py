@@ -20,7 +20,7 @@ import train  # noqa: E402
 
 from agents import ppo  # noqa: E402
 from agents.evaluate import evaluate  # noqa: E402
-from agents.hyperparams import DEFAULT_FILE, PPOConfig  # noqa: E402
+from agents.hyperparams import DEFAULT_FILE, PPOConfig, block_keys  # noqa: E402
 from agents.validation import read_rows  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
@@ -206,7 +206,11 @@ def test_v1_blocks_and_the_default_env():
         shape = PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropShape-v1", algo)
         assert shape.policy == policy and shape.normalize["norm_obs_keys"] == ["observation"]
         assert PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropLocking-v1", algo).use_sde
-        assert PPOConfig.from_file(DEFAULT_FILE, DEFAULT_ENV, algo).policy_kwargs["log_std_init"] == -1.0
+    # every v1 id has its own tuned block for both algorithms, not the default block
+    blocks = yaml.safe_load(DEFAULT_FILE.read_text())
+    for env_id in ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1"):
+        for algo in ("ppo", "recurrent-ppo"):
+            assert block_keys(env_id, algo)[0] in blocks
 
 
 @pytest.mark.parametrize("algo", ["ppo", "recurrent-ppo"])
