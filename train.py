@@ -343,10 +343,15 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         print(f"best validation: return {best['mean_return']:.2f} at step {best['steps']} "
               f"(task score {best['task_score']:.3f}) -> {run_dir / 'best'}")
     if reference is not None:
-        gap = result["mean"] - reference["mean"]
+        from agents.stats import compare
+
+        # paired over the same test episodes; "beats" only where the interval excludes 0
+        c = compare(result["returns"], reference["returns"])
+        d = c["mean_difference"]
         print(f"best constant forcing (a′ = {reference['a']:g}, f′ = {reference['f']:g}): eval return "
               f"{reference['mean']:.2f} ± {reference['std']:.2f} on the same {reference['episodes']} test episodes; "
-              f"{algo} {'beats' if gap > 0 else 'trails'} it by {abs(gap):.2f}")
+              f"{algo} − constant {d['value']:+.2f} [95 % CI {d['lo']:+.2f}, {d['hi']:+.2f}]: "
+              f"{algo} {c['verdict']} it")
     return 0
 
 
