@@ -50,8 +50,8 @@ import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-# before the drop kernel first runs: see agents/ppo.py (numba's OpenMP workers would spin
-# and starve PPO's torch work between env steps)
+# before torch loads its OpenMP runtime: see agents/ppo.py (idle OpenMP threads would spin
+# between torch's calls and take the cores from the simulator)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from agents.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs  # noqa: E402

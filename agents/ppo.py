@@ -26,10 +26,11 @@ import random
 import shutil
 from pathlib import Path
 
-# numba's OpenMP workers spin for a while after each parallel kernel call; with as many
-# workers as cores they starve the torch work between env steps (the policy's forward
-# passes and the whole update). Passive waiting hands the cores back at once. The OpenMP
-# runtime reads this when it loads, at the first parallel kernel call: set it before.
+# OpenMP's worker threads spin for a while after each parallel region before they sleep;
+# with as many workers as cores, torch's spin between its calls (the policy's forward
+# passes, the updates) and take the cores from the simulator's threads, which run in
+# between. Passive waiting hands the cores back at once. The OpenMP runtime reads this
+# when it loads, with torch: set it before torch is imported.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
