@@ -50,21 +50,7 @@ def plot_runs(runs: dict[str, list[list[dict]]], path: str | Path, title: str, b
         else:  # one run: its episodes too
             ax.plot([e["timesteps"] for e in seeds[0]], [e["return"] for e in seeds[0]], ".",
                     color=line.get_color(), alpha=0.25, ms=3)
-    styles = iter(zip(["--", ":", "-.", (0, (5, 2, 1, 2)), (0, (1, 3))],
-                      ["0.35", "tab:red", "tab:green", "tab:purple", "tab:brown"]))
-    for label, value in (references or {}).items():
-        ls, colour = next(styles, ("--", "0.35"))
-        ax.axhline(value, color=colour, ls=ls, lw=1.3, label=label)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("training episode return")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, title, path, references)
 
 
 def seed_band(values: np.ndarray, level: float = 0.95, reps: int = 2000, seed: int = 0):
@@ -105,6 +91,13 @@ def plot_bands(curves: dict[str, dict], path: str | Path, title: str,
         band = ok & np.isfinite(lo)
         if band.any():
             ax.fill_between(centres[band], lo[band], hi[band], color=line.get_color(), alpha=0.2, lw=0)
+    return _finish(fig, ax, title, path, references)
+
+
+def _finish(fig, ax, title: str, path, references: dict[str, float] | None) -> Path:
+    """The baselines' horizontal lines, the labels and legend; the figure saved as PNG."""
+    import matplotlib.pyplot as plt
+
     styles = iter(zip(["--", ":", "-.", (0, (5, 2, 1, 2)), (0, (1, 3))],
                       ["0.35", "tab:red", "tab:green", "tab:purple", "tab:brown"]))
     for label, value in (references or {}).items():
