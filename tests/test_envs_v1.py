@@ -13,28 +13,10 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 import drop_env  # noqa: F401  (registers the ids)
 from drop_env.envs import REACHABLE_LOBES, REACHABLE_RATIOS, v1
 from drop_env.envs.shape import DropShapeEnv
+from info_checks import assert_same_info, flat
 
 V1 = ["drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1"]
 SHORT_HOLDS = dict(hold_range=(8.0, 20.0))  # 2 to 5 steps: switches within a short test
-
-
-def flat(obs) -> bytes:
-    """An observation's bytes (a dict's in key order)."""
-    if isinstance(obs, dict):
-        return b"".join(np.asarray(obs[k]).tobytes() for k in sorted(obs))
-    return np.asarray(obs).tobytes()
-
-
-def assert_same_info(ours: dict, theirs: dict, where):
-    assert sorted(ours) == sorted(theirs), where
-    for k, v in theirs.items():
-        if isinstance(v, dict):
-            assert_same_info(ours[k], v, (where, k))
-        elif v.dtype == object:
-            for i, (x, y) in enumerate(zip(ours[k], v)):
-                assert flat(x) == flat(y) if isinstance(y, (np.ndarray, dict)) else x == y, (where, k, i)
-        else:
-            assert ours[k].dtype == v.dtype and ours[k].tobytes() == v.tobytes(), (where, k)
 
 
 @pytest.mark.parametrize("env_id", V1)

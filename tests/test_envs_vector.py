@@ -10,6 +10,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import drop_env  # noqa: F401
+from info_checks import assert_same_info
 
 IDS = ["drop_env/DropPolygon-v0", "drop_env/DropLocking-v0"]
 FAST = dict(control_interval=0.1)
@@ -17,22 +18,6 @@ FAST = dict(control_interval=0.1)
 
 def make_vec(env_id, n, **kw):
     return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **FAST, **kw)
-
-
-def assert_same_info(ours: dict, theirs: dict, where):
-    """Every key, mask and value alike (values bitwise; object arrays element by element)."""
-    assert sorted(ours) == sorted(theirs), where
-    for k, v in theirs.items():
-        if isinstance(v, dict):
-            assert_same_info(ours[k], v, (where, k))
-        elif v.dtype == object:
-            for i, (x, y) in enumerate(zip(ours[k], v)):
-                if isinstance(y, np.ndarray):
-                    assert x.tobytes() == y.tobytes(), (where, k, i)
-                else:
-                    assert x == y, (where, k, i)
-        else:
-            assert ours[k].dtype == v.dtype and ours[k].tobytes() == v.tobytes(), (where, k)
 
 
 @pytest.mark.parametrize("env_id", IDS)
