@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -195,17 +196,35 @@ def test_unwritable_out_is_refused_before_running(tmp_path, capsys, monkeypatch,
     assert err.count("\n") == 1 and f"--out {out} cannot be written" in err
 
 
+def _wait_for_progress(stream) -> bool:
+    """Read tqdm's bar from ``stream`` until it shows a non-zero count of substeps done;
+    False if the stream ends first."""
+    segment = ""
+    while True:
+        ch = stream.read(1)
+        if not ch:
+            return False
+        if ch in "\r\n":
+            done = re.search(r"\|\s*([0-9.]+)([kMG]?)/", segment)
+            if done and float(done.group(1)) > 0:
+                return True
+            segment = ""
+        else:
+            segment += ch
+
+
 def test_interrupted_run_writes_what_it_recorded(tmp_path):
     """Ctrl-C stops the run between kernel calls; the samples so far are written, marked
     interrupted, and the exit status is 130."""
     import signal
-    import time
 
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "drop_env", "simulate", "--t", "100000", "--record-every", "1000",
                              "--out", str(out)], stderr=subprocess.PIPE, text=True)
     assert proc.stderr.readline().startswith("simulating")  # printed once the handler is in place
-    time.sleep(1.0)
+    # Wait until the progress bar reports a finished kernel call (samples recorded), however
+    # long that takes on a loaded machine, then interrupt.
+    assert _wait_for_progress(proc.stderr), "the run ended before its progress bar moved"
     proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=120)[1]
     assert proc.returncode == 130, err

@@ -3,7 +3,8 @@ adapter with its registered limits, folding, the goal-conditioned shape task (it
 from the goals, its seeded switching), bad keywords, and v0 left as it was."""
 from __future__ import annotations
 
-import hashlib
+import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -229,26 +230,38 @@ def test_bad_v1_keywords_raise(env_id, kwargs, error, match):
         gym.make(env_id, **kwargs)
 
 
-# Rollouts of the v0 envs recorded before v1 existed: v1 changes none of v0's numbers.
-V0_ROLLOUTS = {
-    "drop_env/DropPolygon-v0": "b3fd8f985ed94d941ef8d3d75c412f9a876506543384cfa8fa423009dfc01467",
-    "drop_env/DropLocking-v0": "1224fe981d687d30b24c8b9fbf795b05aad468ad7e11f7c4120a1e3f3f28744e",
-}
+# Rollouts of the v0 envs stored as numbers (tests/data/v0_rollouts.json): v1 and later
+# versions change none of v0's. Compared within a tolerance, not bitwise: CPUs round
+# differently (FMA contraction, vector width), which can move a float32 observation by an
+# ulp (1.2e-7 relative) and a float64 reward by a few 1e-16. 1e-5 is a hundred float32 ulps,
+# while any change to the model, the action map or the reward moves them by far more.
+V0_ROLLOUTS = json.loads((Path(__file__).parent / "data" / "v0_rollouts.json").read_text())["rollouts"]
+V0_RTOL, V0_ATOL = 1e-5, 1e-6
 
 
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
 @pytest.mark.parametrize("env_id", sorted(V0_ROLLOUTS))
-def test_v0_is_unchanged(env_id):
-    env = gym.make(env_id, control_interval=0.1)
+def test_v0_is_unchanged(env_id, backend):
+    env = gym.make(env_id, control_interval=0.1, backend=backend)
     assert env.spec.max_episode_steps == 200
-    h = hashlib.sha256()
     obs, info = env.reset(seed=3)
-    h.update(obs.tobytes())
+    observations, rewards = [obs], []
     for u in np.random.default_rng(11).uniform(-1, 1, (5, 2)).astype(np.float32):
         obs, r, _, _, info = env.step(u)
-        h.update(obs.tobytes())
-        h.update(np.float64(r).tobytes())
-    assert h.hexdigest() == V0_ROLLOUTS[env_id]
+        observations.append(obs)
+        rewards.append(r)
+    stored = V0_ROLLOUTS[env_id]
+    np.testing.assert_allclose(np.array(observations, np.float64), stored["observations"], rtol=V0_RTOL, atol=V0_ATOL)
+    np.testing.assert_allclose(rewards, stored["rewards"], rtol=V0_RTOL, atol=V0_ATOL)
     assert "is_success" not in info
+
+
+def test_v0_rollouts_are_not_within_tolerance_of_each_other():
+    """The stored rollouts move by far more than the tolerance, step to step and between the
+    two ids, so the comparison above can fail."""
+    stored = {k: np.array(v["observations"]) for k, v in V0_ROLLOUTS.items()}
+    for obs in stored.values():
+        assert np.abs(np.diff(obs, axis=0)).max() > 1e3 * (V0_ATOL + V0_RTOL * np.abs(obs).max())
 
 
 def test_achievability_v1_reports_its_json(capsys):
