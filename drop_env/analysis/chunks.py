@@ -11,6 +11,18 @@ chunk may return any picklable value.
 ``fn`` must be a module-level function and ``args`` picklable: that is what lets an
 executor other than the local loop send a chunk to another process or machine.
 
+A cached chunk is an ``.npz`` of its arrays plus two of its own: ``__key__`` (the key it
+was computed for) and ``__sha256__`` (a SHA-256 over the key and every array's name,
+dtype, shape and bytes). It is written through :mod:`drop_env.atomic` (a temporary file of
+the writer's own, synced, renamed into place), so concurrent writers of one chunk never
+mix and a reader never sees a partial one. On reading, a chunk that cannot be read, holds
+another key, lacks an array or whose arrays do not match its checksum is named in a
+warning, set aside as ``KEY.npz.bad-<n>`` (kept for inspection, never read again) and
+computed again. Chunks written before the checksum existed have none and are recomputed
+the same way, once. A chunk that cannot be written (a full disk, no permission) stops the
+sweep with :class:`CacheWriteError`, one line naming the folder; the chunks written
+before it stay, and a rerun reads them back.
+
 Executors: ``"local"`` runs the chunks one after the other in this process (each chunk is
 already parallel over its batch members); ``"ray"`` sends each chunk as one task to a Ray
 cluster (:mod:`drop_env.analysis.ray_executor`, imported only then). Both give the same
@@ -20,13 +32,26 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from ..atomic import write_npz
+
 EXECUTORS = ("local", "ray")
+KEY_NAME, CHECKSUM_NAME = "__key__", "__sha256__"  # a cached chunk's own arrays
+
+
+class BadChunk(ValueError):
+    """A cached chunk that cannot be used; the message says why."""
+
+
+class CacheWriteError(OSError, ValueError):
+    """A chunk could not be written to the cache folder. An OSError (its ``errno`` is the
+    write's), and a ValueError so that the command line reports it in one line."""
 
 
 @dataclass(frozen=True)
@@ -51,25 +76,86 @@ def _cache_path(cache: Path | None, key: str) -> Path | None:
     return None if cache is None else cache / f"{key}.npz"
 
 
-def load_chunk(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path, allow_pickle=False) as z:
-        return {name: z[name] for name in z.files}
+def chunk_checksum(key: str, result: dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) over ``key`` and every array's name, dtype, shape and bytes, in
+    name order: any changed, added or missing value, name, type or shape changes it."""
+    h = hashlib.sha256(json.dumps(key).encode())
+    for name in sorted(result):
+        a = result[name]
+        h.update(json.dumps([name, a.dtype.str, list(a.shape)]).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
-def save_chunk(path: Path, result: dict[str, np.ndarray]) -> None:
+def load_chunk(path, key: str | None = None) -> dict[str, np.ndarray]:
+    """The arrays of the cached chunk at ``path``, checked against its checksum and
+    against ``key`` (default: the file's name less ``.npz``). Raises :class:`BadChunk`
+    (why, in one line) for a chunk that is unreadable, holds another key, has no checksum
+    (written by an older drop_env) or does not match it, and FileNotFoundError if there is
+    no file."""
+    path = Path(path)
+    key = path.name.removesuffix(".npz") if key is None else key
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:  # closed also when np.load fails
+            arrays = {name: z[name] for name in z.files}
+    except FileNotFoundError:
+        raise
+    except Exception as err:  # a damaged file fails in zipfile, numpy's header parser or the read
+        why = " ".join(f"{type(err).__name__}: {err}".split())
+        raise BadChunk(f"unreadable ({why[:200]})") from err
+    stored_key, stored_sum = arrays.pop(KEY_NAME, None), arrays.pop(CHECKSUM_NAME, None)
+    if stored_key is None or stored_sum is None:
+        raise BadChunk(f"no {KEY_NAME} or {CHECKSUM_NAME} array (written by an older drop_env, or damaged)")
+    if stored_key.shape != () or str(stored_key) != key:
+        raise BadChunk(f"holds chunk {str(stored_key)[:60]!r}, not {key!r}")
+    if stored_sum.shape != () or str(stored_sum) != chunk_checksum(key, arrays):
+        raise BadChunk("its arrays do not match its checksum (changed or missing since it was written)")
+    return arrays
+
+
+def save_chunk(path, result: dict[str, np.ndarray], key: str | None = None) -> None:
+    """Write ``result`` with ``key`` (default: the file's name less ``.npz``) and its
+    checksum to ``path``, atomically."""
+    path = Path(path)
+    key = path.name.removesuffix(".npz") if key is None else key
     if not (isinstance(result, dict) and all(isinstance(v, np.ndarray) for v in result.values())):
         raise TypeError(f"a cached chunk must return a dict of numpy arrays, not {type(result).__name__}; "
                         "run chunks with other results without cache_dir")
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **result)
-    tmp.replace(path)  # atomic on one file system
+    if KEY_NAME in result or CHECKSUM_NAME in result:
+        raise TypeError(f"a cached chunk's arrays may not be named {KEY_NAME} or {CHECKSUM_NAME}: the cache's own")
+    if any(v.dtype.hasobject for v in result.values()):
+        raise TypeError("a cached chunk's arrays must hold numbers or strings, not Python objects; "
+                        "run chunks with other results without cache_dir")
+    write_npz(path, {**result, KEY_NAME: np.array(key), CHECKSUM_NAME: np.array(chunk_checksum(key, result))})
+
+
+def _set_aside(path: Path) -> Path:
+    """Rename the bad chunk at ``path`` to the first free ``NAME.bad-<n>``."""
+    n = 1
+    while (bad := path.with_name(f"{path.name}.bad-{n}")).exists():
+        n += 1
+    try:
+        path.replace(bad)
+    except FileNotFoundError:  # a concurrent sweep set it aside first
+        pass
+    return bad
+
+
+def _cache_error(cache: Path, what: str, err: OSError, kept: int) -> CacheWriteError:
+    out = CacheWriteError(f"cannot {what} in the chunk cache {cache}: {err.strerror or err} "
+                          f"({kept} finished chunk(s) are kept there and a rerun reads them back); "
+                          "free space there or use another cache folder (--cache or --out of the command, "
+                          "cache_dir= in Python)")
+    out.errno = err.errno
+    return out
 
 
 def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str | None = None,
                task_cpus: int | None = None, progress: bool = True, desc: str = "sweep",
                unit: str = "chunk") -> list:
-    """Results of every chunk, in order. Finished chunks come from ``cache_dir``; each
-    new one is written there as soon as it is done, by this process.
+    """Results of every chunk, in order. Finished chunks come from ``cache_dir`` (a bad
+    one is set aside with a warning and computed again); each new one is written there
+    as soon as it is done, by this process (:class:`CacheWriteError` if it cannot be).
 
     ``executor="ray"`` runs one Ray task per missing chunk on the cluster at ``address``
     (``ray.init`` semantics: None starts a local cluster unless ``RAY_ADDRESS`` or a
@@ -86,24 +172,44 @@ def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str 
         raise ValueError(f"task_cpus={task_cpus!r} must be an integer >= 1")
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
-        cache.mkdir(parents=True, exist_ok=True)
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise _cache_error(cache, "create the folder", err, 0) from err
     from tqdm.auto import tqdm
 
     bar = tqdm(total=sum(c.cost for c in chunks), desc=desc, unit=unit, disable=not progress)
     results: list = [None] * len(chunks)
     todo = []
+    kept = 0  # chunks in the cache folder, read or written
     for i, c in enumerate(chunks):
         path = _cache_path(cache, c.key)
-        if path is not None and path.exists():
-            results[i] = load_chunk(path)
-            bar.update(c.cost)
-        else:
-            todo.append(i)
+        if path is not None:
+            try:
+                results[i] = load_chunk(path, c.key)
+                bar.update(c.cost)
+                kept += 1
+                continue
+            except FileNotFoundError:
+                pass
+            except BadChunk as why:
+                try:
+                    bad = _set_aside(path)
+                except OSError as err:
+                    raise _cache_error(cache, f"set aside the bad chunk {path.name}", err, kept) from err
+                warnings.warn(f"cached chunk {path} is bad: {why}; set aside as {bad.name} and computed again",
+                              RuntimeWarning, stacklevel=2)
+        todo.append(i)
 
     def done(i, result):
+        nonlocal kept
         path = _cache_path(cache, chunks[i].key)
         if path is not None:
-            save_chunk(path, result)
+            try:
+                save_chunk(path, result, chunks[i].key)
+            except OSError as err:
+                raise _cache_error(cache, f"write chunk {path.name}", err, kept) from err
+            kept += 1
         results[i] = result
         bar.update(chunks[i].cost)
 
