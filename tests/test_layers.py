@@ -1,5 +1,6 @@
 """Imports run one way, down the data flow: network → physics → scene and kernels →
-observables → render → analysis → envs → cli, and agents on top.
+observables → render → analysis → envs → cli, and agents on top; atomic (whole-file
+writes, importing nothing of the project) lies under them all.
 
 Every import of every module counts, those inside functions too (a lazy import is still a
 dependency). The package's own ``__init__`` files only gather names for users and are
@@ -13,6 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 LAYERS = {
+    "drop_env.atomic": 0,
     "drop_env.network": 0,
     "drop_env.physics": 1,
     "drop_env.scene": 2,

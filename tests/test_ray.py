@@ -51,9 +51,9 @@ def local_map(tmp_path_factory):
 
 
 def _cached(cache: Path) -> dict[str, tuple[int, int]]:
-    """The finished chunks in ``cache``: name -> (inode, mtime_ns)."""
-    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in cache.glob("*.npz")
-            if not p.name.endswith(".tmp.npz")}
+    """The finished chunks in ``cache``: name -> (inode, mtime_ns). (A chunk being written
+    is a hidden ``.NAME.npz.<pid>.<random>.tmp``, which this glob does not match.)"""
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in cache.glob("*.npz")}
 
 
 def _assert_same_map(m, ref):

@@ -18,10 +18,11 @@ the writer's own, synced, renamed into place), so concurrent writers of one chun
 mix and a reader never sees a partial one. On reading, a chunk that cannot be read, holds
 another key, lacks an array or whose arrays do not match its checksum is named in a
 warning, set aside as ``KEY.npz.bad-<n>`` (kept for inspection, never read again) and
-computed again. Chunks written before the checksum existed have none and are recomputed
-the same way, once. A chunk that cannot be written (a full disk, no permission) stops the
-sweep with :class:`CacheWriteError`, one line naming the folder; the chunks written
-before it stay, and a rerun reads them back.
+computed again; past the first three of one ``run_chunks`` call the rest are counted in
+one warning. Chunks written before the checksum existed have none: they count as bad and
+are recomputed the same way, once. A chunk that cannot be written (a full disk, no
+permission) stops the sweep with :class:`CacheWriteError`, one line naming the folder;
+the chunks written before it stay, and a rerun reads them back.
 
 Executors: ``"local"`` runs the chunks one after the other in this process (each chunk is
 already parallel over its batch members); ``"ray"`` sends each chunk as one task to a Ray
@@ -43,6 +44,7 @@ from ..atomic import write_npz
 
 EXECUTORS = ("local", "ray")
 KEY_NAME, CHECKSUM_NAME = "__key__", "__sha256__"  # a cached chunk's own arrays
+NAMED_BAD_CHUNKS = 3  # bad chunks of one sweep named in a warning each; the rest are counted in one
 
 
 class BadChunk(ValueError):
@@ -141,9 +143,9 @@ def _set_aside(path: Path) -> Path:
     return bad
 
 
-def _cache_error(cache: Path, what: str, err: OSError, kept: int) -> CacheWriteError:
-    out = CacheWriteError(f"cannot {what} in the chunk cache {cache}: {err.strerror or err} "
-                          f"({kept} finished chunk(s) are kept there and a rerun reads them back); "
+def _cache_error(cache: Path, what: str, err: OSError, kept: int | None = None) -> CacheWriteError:
+    done = "" if kept is None else f" ({kept} finished chunk(s) are kept there and a rerun reads them back)"
+    out = CacheWriteError(f"cannot {what} the chunk cache {cache}: {err.strerror or err}{done}; "
                           "free space there or use another cache folder (--cache or --out of the command, "
                           "cache_dir= in Python)")
     out.errno = err.errno
@@ -175,13 +177,14 @@ def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str 
         try:
             cache.mkdir(parents=True, exist_ok=True)
         except OSError as err:
-            raise _cache_error(cache, "create the folder", err, 0) from err
+            raise _cache_error(cache, "create", err) from err
     from tqdm.auto import tqdm
 
     bar = tqdm(total=sum(c.cost for c in chunks), desc=desc, unit=unit, disable=not progress)
     results: list = [None] * len(chunks)
     todo = []
     kept = 0  # chunks in the cache folder, read or written
+    bad_chunks = 0
     for i, c in enumerate(chunks):
         path = _cache_path(cache, c.key)
         if path is not None:
@@ -196,10 +199,15 @@ def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str 
                 try:
                     bad = _set_aside(path)
                 except OSError as err:
-                    raise _cache_error(cache, f"set aside the bad chunk {path.name}", err, kept) from err
-                warnings.warn(f"cached chunk {path} is bad: {why}; set aside as {bad.name} and computed again",
-                              RuntimeWarning, stacklevel=2)
+                    raise _cache_error(cache, f"set aside the bad chunk {path.name} in", err, kept) from err
+                bad_chunks += 1
+                if bad_chunks <= NAMED_BAD_CHUNKS:
+                    warnings.warn(f"cached chunk {path} is bad: {why}; set aside as {bad.name} and computed again",
+                                  RuntimeWarning, stacklevel=2)
         todo.append(i)
+    if bad_chunks > NAMED_BAD_CHUNKS:  # e.g. a whole cache from before checksums: one line, not hundreds
+        warnings.warn(f"{bad_chunks - NAMED_BAD_CHUNKS} more bad chunk(s) in {cache} set aside as "
+                      "KEY.npz.bad-<n> and computed again", RuntimeWarning, stacklevel=2)
 
     def done(i, result):
         nonlocal kept
@@ -208,7 +216,7 @@ def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str 
             try:
                 save_chunk(path, result, chunks[i].key)
             except OSError as err:
-                raise _cache_error(cache, f"write chunk {path.name}", err, kept) from err
+                raise _cache_error(cache, f"write chunk {path.name} to", err, kept) from err
             kept += 1
         results[i] = result
         bar.update(chunks[i].cost)
