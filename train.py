@@ -26,8 +26,10 @@ episodes are so long that validating would cost over a quarter of training) and 
 the policy is validated deterministically on --val-episodes episodes seeded 500000 + e
 (agents.validation), disjoint from the training seeds and the test seeds of
 agents.evaluate; validation does not change training. The final model is then evaluated
-on the test seeds and, with --baseline (the default), compared with the best constant
-forcing of a small grid over the action box (cached in <out's parent>/cache/).
+on the test seeds and, with --baseline (the default), compared on the same episodes with
+the best constant forcing the baselines study reports (docs/data/baselines/<id>.json, where
+it ran the env with the same keyword arguments; else the study's grid search run here: the
+last line says which), cached in <out's parent>/cache/.
 
 The hyperparameters come from agents/hyperparams.yml (or --config): the block of the env
 id (``recurrent-ppo:<id>`` for --algo recurrent-ppo); --timesteps and --n-envs override
@@ -331,7 +333,8 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
 
             reference = best_constant(run["env"], env_kwargs, run["eval_episodes"], run_dir.parent / "cache",
                                       progress=progress)
-            summary["best_constant"] = {k: reference[k] for k in ("a", "f", "mean", "std", "iqm", "episodes")}
+            summary["best_constant"] = {k: reference[k]
+                                        for k in ("a", "f", "source", "mean", "std", "iqm", "episodes")}
     # written last: its presence says the run is finished
     _write_atomic(run_dir / "train.json", json.dumps(summary, indent=2))
     model.get_env().close()
@@ -348,8 +351,9 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         # paired over the same test episodes; "beats" only where the interval excludes 0
         c = compare(result["returns"], reference["returns"])
         d = c["mean_difference"]
-        print(f"best constant forcing (a′ = {reference['a']:g}, f′ = {reference['f']:g}): eval return "
-              f"{reference['mean']:.2f} ± {reference['std']:.2f} on the same {reference['episodes']} test episodes; "
+        print(f"best constant forcing (a′ = {reference['a']:g}, f′ = {reference['f']:g}; {reference['source']}): "
+              f"eval return {reference['mean']:.2f} ± {reference['std']:.2f} on the same {reference['episodes']} "
+              f"test episodes; "
               f"{algo} − constant {d['value']:+.2f} [95 % CI {d['lo']:+.2f}, {d['hi']:+.2f}]: "
               f"{algo} {c['verdict']} it")
     return 0

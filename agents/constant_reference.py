@@ -1,14 +1,21 @@
 """The best constant forcing of an env as the reference a trained policy is printed against:
-found once on a small grid over the action box, evaluated on the test seeds, cached.
+the one the baselines study reports, evaluated on the test seeds, cached.
 
     ref = best_constant("drop_env/DropPolygon-v1", {}, episodes=16, cache_dir=Path("runs/cache"))
-    ref["a"], ref["f"], ref["mean"], ref["std"]
+    ref["a"], ref["f"], ref["mean"], ref["std"], ref["source"]
 
-The grid (``NA`` × ``NF`` cells, one training-seed episode each, all in one vector env:
-agents.baselines.grid_search_constant) picks the cell; agents.evaluate scores it on the
-same test episodes as the trained model. The result is a JSON file in ``cache_dir`` named
-by the env id and a hash of what decides it (env keyword arguments, grid, episodes), so a
-second run with the same settings reads it instead of simulating.
+The study (agents.results_v1, docs/BASELINES.md) writes its best constant into
+``docs/data/baselines/<id>.json``: the best of a grid of constant forcings over the action
+box, each held on the same training episodes. Where that file is there (a checkout; a wheel
+install has no docs/) and the study ran the id with the same env keyword arguments, its
+(a′, f′) is the reference, so train.py's verdict is against the constant the study reports.
+Otherwise the study's own grid search (agents.baselines.grid_evaluate with the study's grid
+and training episodes per cell: :class:`agents.results_v1.Plan`) is run here; it picks the
+study's cell for the study's settings. ``source`` says which of the two gave the constant.
+agents.evaluate then scores it on the same test episodes as the trained model. The result
+is a JSON file in ``cache_dir`` named by the env id and a hash of what decides it (env
+keyword arguments, the constant's source, episodes), so a second run with the same
+settings reads it instead of simulating.
 """
 from __future__ import annotations
 
@@ -18,39 +25,89 @@ import os
 import sys
 from pathlib import Path
 
-NA, NF = 5, 7  # grid points over a′ and f′: coarse, but it spans the box and stays cheap
-CACHE_VERSION = 1
+from .results_v1 import DATA, Plan
+
+CACHE_VERSION = 2
 
 
-def cache_path(env_id: str, env_kwargs: dict, episodes: int, cache_dir: Path, na: int = NA, nf: int = NF) -> Path:
-    key = json.dumps({"env": env_id, "env_kwargs": env_kwargs, "episodes": episodes, "na": na, "nf": nf,
+def study_grid() -> tuple[int, int, int]:
+    """The study's grid: points over a′, over f′, and training episodes per cell."""
+    plan = Plan()
+    return (*plan.grid, plan.grid_episodes)
+
+
+def _as_json(value):
+    return json.loads(json.dumps(value, default=str))  # tuples as lists, as the study's JSON holds them
+
+
+def study_constant(env_id: str, env_kwargs: dict | None, data_dir: Path = DATA) -> dict | None:
+    """The study's best constant of ``env_id`` (``a``, ``f``, ``action``, ``file``,
+    ``train_return``) when ``data_dir`` holds the id's JSON and the study ran it with
+    ``env_kwargs``; else None."""
+    from .baselines import forcing_to_action
+
+    path = Path(data_dir) / f"{env_id.split('/')[-1]}.json"
+    try:
+        data = json.loads(path.read_text())
+        if data["env"] != env_id or data["plan"]["env_kwargs"] != _as_json(env_kwargs or {}):
+            return None
+        best = data["policies"]["best-constant"]
+        a, f = float(best["forcing"]["a"]), float(best["forcing"]["f"])
+        action = forcing_to_action(env_id, a, f, env_kwargs)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # no study here (or not one for this env): the grid below stands in
+    return {"a": a, "f": f, "action": [float(u) for u in action], "file": f"docs/data/baselines/{path.name}",
+            "train_return": best.get("training_return")}
+
+
+def cache_path(env_id: str, env_kwargs: dict, episodes: int, cache_dir: Path, source: dict) -> Path:
+    key = json.dumps({"env": env_id, "env_kwargs": env_kwargs, "episodes": episodes, "source": source,
                       "version": CACHE_VERSION}, sort_keys=True, default=str)
     digest = hashlib.sha256(key.encode()).hexdigest()[:10]
     return Path(cache_dir) / f"best-constant-{env_id.split('/')[-1]}-{digest}.json"
 
 
-def best_constant(env_id: str, env_kwargs: dict | None, episodes: int, cache_dir: Path, na: int = NA, nf: int = NF,
-                  progress: bool = False) -> dict:
-    """``a``, ``f`` (the forcing), the grid's ``train_return`` and agents.evaluate's
-    summary (``mean``, ``std``, ``iqm``, ``episodes``, ``returns``) of the best constant
-    forcing; from ``cache_dir`` when it was found before."""
-    from .baselines import grid_search_constant
+def best_constant(env_id: str, env_kwargs: dict | None, episodes: int, cache_dir: Path,
+                  grid: tuple[int, int, int] | None = None, progress: bool = False, data_dir: Path = DATA) -> dict:
+    """``a``, ``f`` (the forcing), ``source`` (the study's JSON, or the grid that chose
+    it), its ``train_return`` on training episodes and agents.evaluate's summary
+    (``mean``, ``std``, ``iqm``, ``episodes``, ``returns``) of the best constant forcing;
+    from ``cache_dir`` when it was found before. ``grid`` (points over a′, over f′,
+    training episodes per cell) is the grid searched where the study has no constant for
+    the env; default the study's (:func:`study_grid`)."""
+    from .baselines import ConstantPolicy, grid_evaluate
     from .evaluate import evaluate
 
     env_kwargs = dict(env_kwargs or {})
-    path = cache_path(env_id, env_kwargs, episodes, cache_dir, na, nf)
+    study = study_constant(env_id, env_kwargs, data_dir)
+    na, nf, m = grid or study_grid()
+    if study is not None:
+        key = {"study": study["file"], "a": study["a"], "f": study["f"]}
+        source = f"the study's, {study['file']}"
+    else:
+        key = {"grid": [na, nf, m]}
+        source = f"the best of a {na} × {nf} grid, {m} training episode{'s' * (m != 1)} per cell"
+    path = cache_path(env_id, env_kwargs, episodes, cache_dir, key)
     if path.exists():
         try:
             return json.loads(path.read_text())
         except ValueError:
             pass  # a torn write: computed again below
     if progress:
-        print(f"best constant forcing of {env_id}: a {na} x {nf} grid, then {episodes} test episodes "
-              f"(cached in {path})", file=sys.stderr)
-    grid = grid_search_constant(env_id, env_kwargs, na=na, nf=nf, progress=progress)
-    result = evaluate(env_id, [grid.policy], episodes, env_kwargs, progress=progress)
-    out = {"env": env_id, "env_kwargs": result["env_kwargs"], "a": grid.best_a, "f": grid.best_f,
-           "action": list(grid.policy.action), "train_return": grid.best_return, "grid": [na, nf],
+        print(f"best constant forcing of {env_id} ({source}), then {episodes} test episodes (cached in {path})",
+              file=sys.stderr)
+    if study is not None:
+        a, f, action, train_return = study["a"], study["f"], study["action"], study["train_return"]
+    else:
+        g = grid_evaluate(env_id, env_kwargs, na, nf, episodes=m, progress=progress)
+        best = g.best()
+        a, f = float(g.forcing[best][0]), float(g.forcing[best][1])
+        action = [float(u) for u in g.actions[best]]
+        train_return = float(g.returns[best].mean())
+    policy = ConstantPolicy(tuple(action), "best-constant", forcing=(a, f))
+    result = evaluate(env_id, [policy], episodes, env_kwargs, progress=progress)
+    out = {"env": env_id, "env_kwargs": result["env_kwargs"], "a": a, "f": f, "action": list(policy.action),
+           "source": source, "train_return": train_return,
            **{k: result[k] for k in ("mean", "std", "iqm", "episodes", "returns", "task_per_step")}}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")

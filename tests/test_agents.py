@@ -205,3 +205,72 @@ def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
                   "### Tuning sweep on drop_env/DropPolygon-v0", "![tuning sweep](figures/baselines_sweep_DropPolygon-v0.png)"):
         assert piece in text, piece
     assert "{" not in text and "<!--" not in text
+
+
+# -- the best constant train.py prints against (agents/constant_reference.py) ------------
+def test_the_reference_is_the_studys_best_constant_for_the_default_id(tmp_path, monkeypatch):
+    """train.py's verdict is against the constant docs/BASELINES.md reports, read from the
+    study's JSON (no grid runs) and held as the action of the study's grid cell."""
+    import agents.evaluate
+    from agents import constant_reference, results_v1
+    from agents.env_factory import DEFAULT_ENV
+
+    study = json.loads((results_v1.DATA / f"{DEFAULT_ENV.split('/')[-1]}.json").read_text())
+    assert study["env"] == DEFAULT_ENV and study["plan"]["env_kwargs"] == {}  # train.py's default kwargs
+
+    def no_grid(*args, **kwargs):
+        raise AssertionError("the grid ran")
+
+    held = []
+
+    def scored(env_id, policies, episodes, env_kwargs=None, progress=False):
+        held.append(policies[0])
+        return {"env_kwargs": {}, "mean": 1.0, "std": 0.0, "iqm": 1.0, "episodes": episodes,
+                "returns": [[1.0] * episodes], "task_per_step": 0.0}
+
+    monkeypatch.setattr(baselines, "grid_evaluate", no_grid)
+    monkeypatch.setattr(agents.evaluate, "evaluate", scored)
+    ref = constant_reference.best_constant(DEFAULT_ENV, {}, 3, tmp_path)
+    want = study["policies"]["best-constant"]["forcing"]
+    assert (ref["a"], ref["f"]) == held[0].forcing == (want["a"], want["f"])
+    assert ref["source"] == f"the study's, docs/data/baselines/{DEFAULT_ENV.split('/')[-1]}.json"
+    i, j = study["grid"]["a"].index(want["a"]), study["grid"]["f"].index(want["f"])
+    na, nf = study["plan"]["grid"]
+    cell = np.array([np.linspace(-1, 1, na)[i], np.linspace(-1, 1, nf)[j]], np.float32)  # as grid_evaluate held it
+    np.testing.assert_array_equal(np.float32(held[0].action), cell)
+    assert ref["episodes"] == 3 and ref["train_return"] == study["policies"]["best-constant"]["training_return"]
+
+
+def test_the_fallback_grid_is_at_least_as_fine_as_the_studys():
+    """Without the study's data (a wheel install) or for other env kwargs, the grid search
+    has at least the study's points and training episodes; and the study's constant is the
+    best cell of its grid, the cell that search picks on the study's settings."""
+    from agents import constant_reference, results_v1
+
+    na, nf, m = constant_reference.study_grid()
+    for path in (results_v1.DATA / f"{results_v1.short(env_id)}.json" for env_id in results_v1.IDS):
+        study = json.loads(path.read_text())
+        (sa, sf), sm = study["plan"]["grid"], study["plan"]["grid_episodes"]
+        assert na >= sa and nf >= sf and m >= sm, path.name
+        best = int(np.argmax(np.mean(study["grid"]["returns"], axis=1)))
+        i, j = divmod(best, sf)
+        forcing = study["policies"]["best-constant"]["forcing"]
+        assert (study["grid"]["a"][i], study["grid"]["f"][j]) == (forcing["a"], forcing["f"]), path.name
+
+
+def test_the_grid_stands_in_where_the_study_has_no_constant(tmp_path):
+    from agents import constant_reference
+    from agents.env_factory import DEFAULT_ENV
+
+    assert constant_reference.study_constant(DEFAULT_ENV, {}) is not None
+    assert constant_reference.study_constant(DEFAULT_ENV, {}, tmp_path / "no-docs") is None  # a wheel install
+    assert constant_reference.study_constant(DEFAULT_ENV, SHORT) is None  # other env kwargs
+    assert constant_reference.study_constant(POLY, {}) is None  # an id the study did not run
+    ref = constant_reference.best_constant(DEFAULT_ENV, SHORT, 2, tmp_path)
+    na, nf, m = constant_reference.study_grid()
+    assert ref["source"] == f"the best of a {na} × {nf} grid, {m} training episodes per cell"
+    g = baselines.grid_evaluate(DEFAULT_ENV, SHORT, na, nf, episodes=m)
+    assert (ref["a"], ref["f"]) == tuple(float(v) for v in g.forcing[g.best()])
+    assert ref["train_return"] == float(g.returns[g.best()].mean())
+    again = evaluate(DEFAULT_ENV, [baselines.ConstantPolicy(tuple(ref["action"]))], 2, SHORT)
+    assert ref["returns"] == again["returns"]

@@ -159,20 +159,23 @@ def test_task_scalars_reach_tensorboard(tmp_path):
 
 
 def test_best_constant_is_computed_once_then_read_from_the_cache(tmp_path, monkeypatch):
-    ref = constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, na=2, nf=2)
+    ref = constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, grid=(2, 2, 1))
     assert ref["episodes"] == 2 and len(ref["returns"][0]) == 2 and -1 <= ref["action"][0] <= 1
+    assert ref["source"] == "the best of a 2 × 2 grid, 1 training episode per cell"
     import agents.baselines
 
     def fail(*a, **k):
         raise AssertionError("the grid ran again")
 
-    monkeypatch.setattr(agents.baselines, "grid_search_constant", fail)
-    assert constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, na=2, nf=2) == ref
-    assert [p.name for p in tmp_path.iterdir()] == [constant_reference.cache_path(ENV, DROP_KWARGS, 2, tmp_path, 2, 2).name]
-    # other settings, another entry
+    monkeypatch.setattr(agents.baselines, "grid_evaluate", fail)
+    assert constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, grid=(2, 2, 1)) == ref
+    grid = {"grid": [2, 2, 1]}
     path = constant_reference.cache_path
-    assert path(ENV, DROP_KWARGS, 2, tmp_path, 2, 2) != path(ENV, DROP_KWARGS, 4, tmp_path, 2, 2)
-    assert path(ENV, DROP_KWARGS, 2, tmp_path, 2, 2) != path(ENV, {**DROP_KWARGS, "target_ratio": 3}, 2, tmp_path, 2, 2)
+    assert [p.name for p in tmp_path.iterdir()] == [path(ENV, DROP_KWARGS, 2, tmp_path, grid).name]
+    # other settings, another entry
+    assert path(ENV, DROP_KWARGS, 2, tmp_path, grid) != path(ENV, DROP_KWARGS, 4, tmp_path, grid)
+    assert path(ENV, DROP_KWARGS, 2, tmp_path, grid) != path(ENV, {**DROP_KWARGS, "target_ratio": 3}, 2, tmp_path, grid)
+    assert path(ENV, DROP_KWARGS, 2, tmp_path, grid) != path(ENV, DROP_KWARGS, 2, tmp_path, {"grid": [2, 2, 2]})
 
 
 def test_train_ends_with_the_best_constant_forcing(tmp_path, capsys):
@@ -184,5 +187,9 @@ def test_train_ends_with_the_best_constant_forcing(tmp_path, capsys):
     cached = list((tmp_path / "runs" / "cache").glob("best-constant-DropLocking-v0-*.json"))
     assert len(cached) == 1
     ref = json.loads(cached[0].read_text())
-    assert summary["best_constant"] == {k: ref[k] for k in ("a", "f", "mean", "std", "iqm", "episodes")}
-    assert f"best constant forcing (a′ = {ref['a']:g}, f′ = {ref['f']:g}): eval return" in capsys.readouterr().out
+    assert summary["best_constant"] == {k: ref[k] for k in ("a", "f", "source", "mean", "std", "iqm", "episodes")}
+    # the study has no constant for a v0 id: its grid search runs here, and the line says so
+    na, nf, m = constant_reference.study_grid()
+    assert ref["source"] == f"the best of a {na} × {nf} grid, {m} training episodes per cell"
+    assert (f"best constant forcing (a′ = {ref['a']:g}, f′ = {ref['f']:g}; {ref['source']}): eval return"
+            in capsys.readouterr().out)
