@@ -218,7 +218,9 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
         if isinstance(model, RecurrentPPO):
             with open(tmp / LSTM_FILE, "wb") as fh:
                 pickle.dump(_lstm_to_cpu(model._last_lstm_states), fh)
-        (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, **extra}, indent=2))
+        # the episode count also marks a checkpoint written with a manifest (see checkpoint_problem)
+        (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, "episodes": len(episodes),
+                                                    **extra}, indent=2))
         files = {}
         for p in sorted(tmp.iterdir()):
             _fsync(p)
@@ -242,13 +244,21 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
 
 def checkpoint_problem(path: Path) -> str | None:
     """Why the checkpoint folder ``path`` cannot be used (a missing or truncated file, a
-    checksum that differs from its manifest), or None when it is whole."""
+    checksum that differs from its manifest, a manifest missing), or None when it is whole."""
     if not path.is_dir():
         return "missing"
     manifest = path / MANIFEST
     if not manifest.exists():
-        # written before checkpoints had manifests: loading it is the only test
-        return None if all((path / f).exists() for f in CHECKPOINT_FILES) else "files missing"
+        if not all((path / f).exists() for f in CHECKPOINT_FILES):
+            return "files missing"
+        try:
+            state = json.loads((path / "state.json").read_text())
+        except (OSError, ValueError) as e:
+            return f"state.json unreadable ({e})"
+        # a checkpoint whose state.json counts its episodes was written with a manifest: without
+        # it nothing shows whether a file was cut short. One written before manifests (no count)
+        # has loading as its only test.
+        return f"{MANIFEST} missing" if isinstance(state, dict) and "episodes" in state else None
     try:
         files = json.loads(manifest.read_text())
     except (OSError, ValueError) as e:
@@ -296,9 +306,14 @@ def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tup
 
         model._last_lstm_states = RNNStates(*(tuple(t.to(model.device) for t in pair) for pair in saved))
     model.tensorboard_log = tensorboard_log
+    state = json.loads((path / "state.json").read_text())
+    episodes = read_episodes(path / "episodes.csv")
+    if "episodes" in state and len(episodes) != state["episodes"]:
+        raise CheckpointError(f"{path / 'episodes.csv'} holds {len(episodes)} episodes, the checkpoint logged "
+                              f"{state['episodes']}")
     with open(path / "rng.pkl", "rb") as fh:
         set_rng_state(pickle.load(fh))  # after loading: building the policy draws weights
-    return model, read_episodes(path / "episodes.csv"), json.loads((path / "state.json").read_text())
+    return model, episodes, state
 
 
 def load_latest(run_dir: Path, device: str, tensorboard_log: str | None, log=print):

@@ -153,38 +153,82 @@ def test_resume_of_a_finished_run_says_so_and_rewrites_nothing(runs, tmp_path, c
     assert _files(out) == before
 
 
-@pytest.mark.parametrize("damage", ["model.zip", "env.pkl", "rng.pkl", "state.json", "episodes.csv", "folder"])
+def _drop_last_episode(ckpt: Path) -> None:
+    """episodes.csv of the checkpoint ``ckpt`` shortened by its last row (still a well-formed CSV)."""
+    lines = (ckpt / "episodes.csv").read_text().splitlines(keepends=True)
+    assert len(lines) > 2
+    (ckpt / "episodes.csv").write_text("".join(lines[:-1]))
+
+
+@pytest.mark.parametrize("damage", ["model.zip", "env.pkl", "rng.pkl", "state.json", "episodes.csv", "folder",
+                                    "manifest.json"])
 def test_resume_falls_back_to_the_previous_checkpoint(damage, runs, tmp_path, capsys):
-    """A latest checkpoint that is missing (a kill while it was being replaced) or holds a
-    truncated file: the resume says so, continues from the one before (step 64) and ends
-    as the uninterrupted run does."""
+    """A latest checkpoint that is missing (a kill while it was being replaced), holds a
+    truncated file or has lost its manifest (here with a shortened episodes.csv, which
+    nothing else would show): the resume says so, continues from the one before (step 64)
+    and ends as the uninterrupted run does."""
     out = tmp_path / "run"
     shutil.copytree(runs / "interrupted", out)
     latest = out / "checkpoints" / f"step-{2 * ROLLOUT:09d}"
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["latest", f"step-{ROLLOUT:09d}", latest.name]
     if damage == "folder":
         shutil.rmtree(latest)
+    elif damage == "manifest.json":
+        (latest / ppo.MANIFEST).unlink()
+        _drop_last_episode(latest)
     else:
         data = (latest / damage).read_bytes()
         (latest / damage).write_bytes(data[: len(data) // 2])
     assert train.main(["--resume", str(out), "--no-progress"]) == 0
     err = capsys.readouterr().err
-    assert f"checkpoint {latest.name} is unusable (" + ("missing" if damage == "folder" else damage) in err
+    assert f"checkpoint {latest.name} is unusable (" + {"folder": "missing", "manifest.json": "manifest.json missing"}.get(
+        damage, damage) in err
     assert f"from step-{ROLLOUT:09d}: {ROLLOUT} of 192 steps done" in err
     _assert_same_parameters(runs / "straight" / "model.zip", out / "model.zip")
     assert ppo.read_episodes(out / "episodes.csv") == ppo.read_episodes(runs / "straight" / "episodes.csv")
 
 
-def test_resume_without_a_usable_checkpoint_exits_2(runs, tmp_path, capsys):
+@pytest.mark.parametrize("damage, problem", [("rng.pkl", "rng.pkl has 0 bytes"),
+                                             ("manifest.json", "manifest.json missing")])
+def test_resume_without_a_usable_checkpoint_exits_2(damage, problem, runs, tmp_path, capsys):
     out = tmp_path / "run"
     shutil.copytree(runs / "interrupted", out)
     for ckpt in (out / "checkpoints").glob("step-*"):
-        (ckpt / "rng.pkl").write_bytes(b"")
+        if damage == "rng.pkl":
+            (ckpt / "rng.pkl").write_bytes(b"")
+        else:
+            (ckpt / ppo.MANIFEST).unlink()
     before = _files(out)
     assert train.main(["--resume", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert "error: no checkpoint of" in err and "rng.pkl has 0 bytes" in err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("error: no checkpoint of") and line.count(problem) == 2  # both checkpoints named
     assert _files(out) == before
+
+
+def test_a_checkpoint_from_before_manifests_still_resumes(runs, tmp_path, capsys):
+    """Without a manifest and without the episode count in its state.json (as checkpoints
+    were written before both), loading is a checkpoint's only test: it resumes."""
+    out = tmp_path / "run"
+    shutil.copytree(runs / "interrupted", out)
+    latest = out / "checkpoints" / f"step-{2 * ROLLOUT:09d}"
+    (latest / ppo.MANIFEST).unlink()
+    state = json.loads((latest / "state.json").read_text())
+    del state["episodes"]
+    (latest / "state.json").write_text(json.dumps(state))
+    assert train.main(["--resume", str(out), "--no-progress"]) == 0
+    assert f"from {latest.name}: {2 * ROLLOUT} of 192 steps done" in capsys.readouterr().err
+    _assert_same_parameters(runs / "straight" / "model.zip", out / "model.zip")
+
+
+def test_load_checkpoint_refuses_episodes_that_disagree_with_its_state(runs, tmp_path):
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(runs / "interrupted" / "checkpoints" / f"step-{2 * ROLLOUT:09d}", ckpt)
+    logged = json.loads((ckpt / "state.json").read_text())["episodes"]
+    assert logged == len(ppo.read_episodes(ckpt / "episodes.csv")) == 12  # 4 members x 3 whole episodes by step 128
+    _drop_last_episode(ckpt)
+    with pytest.raises(ppo.CheckpointError, match=f"holds 11 episodes, the checkpoint logged {logged}"):
+        ppo.load_checkpoint(ckpt, "cpu", None)
 
 
 @pytest.mark.parametrize("extra, message", [
