@@ -134,6 +134,29 @@ def _check_common(args: Args) -> None:
             raise UserError(f"--device {device}: torch sees {torch.cuda.device_count()} CUDA device(s)")
 
 
+SEED_MAX = 2**32 - 1  # numpy's legacy seeding (which stable-baselines3 calls) takes 0 .. 2**32 - 1
+
+
+def _check_out(out: str) -> None:
+    """A run folder train.py can create (or an empty one) and write into: checked before
+    any set-up, so that a bad --out costs nothing."""
+    path = Path(out)
+    try:
+        if path.exists():
+            if not path.is_dir():
+                raise UserError(f"--out {out!r} is a file; give a folder (new or empty)")
+            if any(path.iterdir()):
+                raise UserError(f"--out {out!r} exists and is not empty; continue it with --resume {out} "
+                                f"or pick another folder")
+        base = next(p for p in (path.absolute(), *path.absolute().parents) if p.exists())
+        if not base.is_dir():
+            raise UserError(f"--out {out!r}: {base} is a file, so the folder cannot be made; give another folder")
+        if not os.access(base, os.W_OK | os.X_OK):
+            raise UserError(f"--out {out!r}: {base} is not writable; give a folder you can write to")
+    except OSError as e:  # e.g. a parent that may not be searched
+        raise UserError(f"--out {out!r}: {e.strerror or e}; give a folder you can write to") from None
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -169,6 +192,12 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
             if name in given:
                 run[name] = getattr(args, name)
         return run
+    if not 0 <= args.seed <= SEED_MAX:
+        raise UserError(f"--seed {args.seed} must be in 0 .. {SEED_MAX} (the range numpy's seeding takes), "
+                        f"e.g. --seed 0")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = args.out or f"runs/{args.env.split('/')[-1]}-{args.algo}-s{args.seed}-{stamp}"
+    _check_out(out)
     check_env_id(args.env)
     try:
         cfg = PPOConfig.from_file(args.config, args.env, args.algo).override(n_envs=args.n_envs,
@@ -176,10 +205,6 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
     except ValueError as e:  # a bad file or value: the user's to fix, not a traceback
         raise UserError(str(e)) from None
     env_kwargs = {**parse_env_kwargs(cfg.env_kwargs), **parse_env_kwargs(args.env_kwargs)}
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    out = args.out or f"runs/{args.env.split('/')[-1]}-{args.algo}-s{args.seed}-{stamp}"
-    if Path(out).exists() and any(Path(out).iterdir()):
-        raise UserError(f"--out {out!r} exists and is not empty; continue it with --resume {out} or pick another folder")
     import gymnasium
     import sb3_contrib
     import stable_baselines3

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -265,3 +266,46 @@ def test_bad_input_exits_2_with_a_clear_message(extra, message, tmp_path):
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "x").exists()
+
+
+def _no_set_up(*args, **kwargs):
+    raise AssertionError("set-up ran before the options were checked")
+
+
+@pytest.mark.parametrize("seed", ["-1", str(2**32)])
+def test_a_seed_out_of_range_exits_2_before_any_set_up(seed, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(train, "make_vec_env", _no_set_up)
+    assert train.main(["--seed", seed, "--out", str(tmp_path / "x"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == (f"error: --seed {seed} must be in 0 .. 4294967295 (the range numpy's seeding "
+                                       f"takes), e.g. --seed 0\n")
+    assert not (tmp_path / "x").exists()
+    # the ends of the range are seeds
+    for edge in (0, 2**32 - 1):
+        args, given = train.parse_args(["--seed", str(edge), "--out", str(tmp_path / "x")])
+        assert train.resolve(args, given)["seed"] == edge
+
+
+@pytest.mark.parametrize("where", ["a file", "beneath a file", "a read-only folder"])
+def test_an_out_that_cannot_be_written_exits_2_before_any_set_up(where, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(train, "make_vec_env", _no_set_up)
+    blocker = tmp_path / "blocker"
+    if where == "a read-only folder":
+        if os.geteuid() == 0:
+            pytest.skip("root may write into any folder")
+        blocker.mkdir()
+        blocker.chmod(0o500)
+        out, message = blocker / "run", f"{blocker} is not writable; give a folder you can write to"
+    else:
+        blocker.write_text("not a folder")
+        out, message = ((blocker, "is a file; give a folder (new or empty)") if where == "a file" else
+                        (blocker / "run", f"{blocker} is a file, so the folder cannot be made; give another folder"))
+    before = sorted(tmp_path.rglob("*"))
+    try:
+        rc = train.main(["--out", str(out), "--no-progress"])
+    finally:
+        if blocker.is_dir():
+            blocker.chmod(0o700)  # for pytest to clean up
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1
+    assert err.startswith(f"error: --out {str(out)!r}") and message in err
+    assert sorted(tmp_path.rglob("*")) == before
