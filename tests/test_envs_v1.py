@@ -118,6 +118,89 @@ def test_folding_at_the_box_edge_terminates_with_the_penalty():
             assert env.unwrapped.compute_reward(obs["achieved_goal"], prev_desired, info) == r
 
 
+FOLD = np.array([1.0, -1.0], np.float32)  # a′ = 6, f′ = 0.55: folds within 60 steps (the test above)
+
+
+def _fold_step(env_id, seed) -> int:
+    """The step at which constant FOLD folds a single env reset with ``seed``."""
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    for step in range(1, 61):
+        if env.step(FOLD)[2]:
+            return step
+    raise AssertionError(f"{env_id} seed {seed} did not fold in 60 steps")
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=lambda m: m.name)
+def test_a_fold_on_the_limit_step_is_terminated_and_truncated_as_under_time_limit(mode):
+    """A member that folds exactly on its time limit's step: Gymnasium's TimeLimit sets
+    truncated whatever terminated says, so the vector env gives both flags True there,
+    bitwise as SyncVectorEnv over single envs (a member reaching the limit intact is
+    truncated only), and the autoreset after it is theirs too."""
+    env_id, seed = "drop_env/DropPolygon-v1", 0
+    limit = _fold_step(env_id, seed)
+    assert limit >= 2
+    actions = np.stack([FOLD, np.zeros(2, np.float32)])  # member 1 is not forced to fold
+    ours = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=limit,
+                        autoreset_mode=mode)
+    theirs = SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=limit)] * 2, autoreset_mode=mode)
+    assert flat(ours.reset(seed=seed)[0]) == flat(theirs.reset(seed=seed)[0])
+    for t in range(1, limit + 2):  # through the limit's step and the one after it
+        r1, r2 = ours.step(actions), theirs.step(actions)
+        assert flat(r1[0]) == flat(r2[0]), t
+        for k in (1, 2, 3):
+            assert r1[k].dtype == r2[k].dtype and r1[k].tobytes() == r2[k].tobytes(), (t, k)
+        assert_same_info(r1[4], r2[4], t)
+        if t < limit:
+            assert not (r1[2] | r1[3]).any(), t
+        elif t == limit:
+            assert r1[2].tolist() == [True, False] and r1[3].tolist() == [True, True]
+            info = r1[4]["final_info"] if mode is AutoresetMode.SAME_STEP else r1[4]
+            assert info["instability"][0].startswith("folded")
+
+
+def test_sb3_adapter_reports_a_fold_on_the_limit_step_as_sb3s_own_vec_env():
+    """SB3 counts an episode that terminates on its limit's step as terminated
+    (``TimeLimit.truncated`` False, so it does not bootstrap): the adapter gives what
+    SB3's DummyVecEnv gives over single envs under TimeLimit."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from drop_env.envs.sb3 import make_sb3_vec_env
+
+    env_id, seed = "drop_env/DropPolygon-v1", 0
+    limit = _fold_step(env_id, seed)
+    actions = np.stack([FOLD, np.zeros(2, np.float32)])
+    ours = make_sb3_vec_env(env_id, num_envs=2, seed=seed, max_episode_steps=limit)
+    theirs = DummyVecEnv([lambda: gym.make(env_id, max_episode_steps=limit)] * 2)
+    theirs.seed(seed)
+    assert ours.reset().tobytes() == theirs.reset().tobytes()
+    for t in range(1, limit + 1):
+        (o1, r1, d1, i1), (o2, r2, d2, i2) = ours.step(actions), theirs.step(actions)
+        assert o1.tobytes() == o2.tobytes() and r1.tobytes() == r2.tobytes() and d1.tolist() == d2.tolist(), t
+        assert [d["TimeLimit.truncated"] for d in i1] == [d["TimeLimit.truncated"] for d in i2], t
+    assert d1.tolist() == [True, True] and [d["TimeLimit.truncated"] for d in i1] == [False, True]
+    assert all(a["terminal_observation"].tobytes() == b["terminal_observation"].tobytes() for a, b in zip(i1, i2))
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_gymnasiums_vector_envs_stack_the_bool_info_entries_as_bool_arrays(env_id):
+    """A single env's booleans are Python bools, which Gymnasium's SyncVectorEnv stacks
+    into bool arrays (a numpy bool would give an object array); the drop vector env's are
+    bool arrays too. Only the instability strings are objects."""
+    kw = SHORT_HOLDS if "Shape" in env_id else {}
+    bools = ["is_success"] + (["target_switched"] if "Shape" in env_id else [])
+    single = gym.make(env_id, **kw)
+    single.reset(seed=0)
+    info = single.step(np.zeros(2, np.float32))[4]
+    assert all(type(info[k]) is bool for k in bools)
+    for mode in ("sync", "vector_entry_point"):
+        venv = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode, **kw)
+        venv.reset(seed=0)
+        info = venv.step(np.zeros((2, 2), np.float32))[4]
+        assert all(info[k].dtype == bool and info[k].shape == (2,) for k in bools), mode
+        assert [k for k, v in info.items() if v.dtype == object] == ["instability"], mode
+
+
 def _shape_rollout(env, seed, actions):
     obs, _ = env.reset(seed=seed)
     out = []

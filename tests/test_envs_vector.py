@@ -129,6 +129,31 @@ def test_vector_reset_mask_and_seeds():
         venv.step(np.zeros((2, 2)))
 
 
+def test_reset_takes_the_known_options_only():
+    """An unknown ``reset(options=...)`` key is refused, naming the known ones: none for a
+    single env, ``reset_mask`` for a vector env; Gymnasium's SyncVectorEnv takes the mask
+    itself and hands the single envs what is left."""
+    single = gym.make(IDS[0], **FAST)
+    single.reset(seed=0, options={})
+    with pytest.raises(ValueError, match=r"^reset\(options=...\) has unknown key\(s\) \['start'\]; this env takes "
+                                         r"no options: give None or \{\}$"):
+        single.reset(options={"start": "lattice"})
+    with pytest.raises(TypeError, match=r"^options=5 must be a dict or None$"):
+        single.reset(options=5)
+    venv = make_vec(IDS[0], 2)
+    venv.reset(seed=0, options={"reset_mask": np.array([True, False])})
+    with pytest.raises(ValueError, match=r"^reset\(options=...\) has unknown key\(s\) \['reset_masks'\]; the known "
+                                         r"keys are \['reset_mask'\]$"):
+        venv.reset(options={"reset_masks": np.array([True, False])})
+    with pytest.raises(TypeError, match=r"^options=5 must be a dict or None \(keys: \['reset_mask'\]\)$"):
+        venv.reset(options=5)
+    sync = SyncVectorEnv([lambda: gym.make(IDS[0], **FAST)] * 2)
+    sync.reset(seed=0)
+    assert sync.reset(options={"reset_mask": np.array([False, True])})[0].shape == (2, 30)
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['start'\]"):
+        sync.reset(options={"start": "lattice"})
+
+
 @pytest.mark.parametrize("seed, error, match", [
     (1.5, TypeError, r"seed=1\.5 must be an integer >= 0"),
     ("7", TypeError, r"seed='7' must be an integer"),

@@ -46,7 +46,9 @@ EPISODE_END = """
       happened and at which substep ("" while running).
     - Truncation: ``max_episode_steps`` (registered: 200 steps, 100 units of simulated
       time with the default control interval) by Gymnasium's ``TimeLimit``; the vector
-      envs apply the same limit themselves.
+      envs apply the same limit themselves, by its rule: the limit's step is truncated
+      even when it also terminates (both flags True; the SB3 adapter's
+      ``TimeLimit.truncated`` is then False, as SB3's own vector envs say).
 """
 
 ARGUMENTS = """
@@ -68,7 +70,9 @@ ARGUMENTS = """
 
     ``metadata["render_fps"]`` is one frame per control interval in simulated real time,
     ``max(1, round(1 / control_interval))``. ``"human"`` shows frames in a matplotlib
-    window; on a headless (Agg) backend it warns once and shows nothing.
+    window; where the backend opens none (Agg, no display) it raises ``ValueError``, and
+    ``metadata["render_modes"]`` lists the modes that work. ``reset(options=...)`` takes
+    None or a dict of known keys (the vector envs' ``reset_mask``); others raise.
 
     Vector envs (``gymnasium.make_vec(id, num_envs=n, vectorization_mode=
     "vector_entry_point")``) take the same keywords and ``autoreset_mode`` (NEXT_STEP,

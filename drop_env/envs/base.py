@@ -3,6 +3,8 @@ single-env shell around a B = 1 core, and the vector-env shell around a B = n co
 from __future__ import annotations
 
 import copy
+import os
+import sys
 import warnings
 from collections.abc import Sequence
 
@@ -33,13 +35,59 @@ def make_core(task_class, batch: int, kwargs: dict, defaults: dict | None = None
     return DropCore(EnvConfig(**env_kw), task_class(**task_kw), batch)
 
 
+# The keys ``reset(options=...)`` takes, in one place, so that an option every env gains is
+# added once; the vector envs take ``reset_mask`` too.
+RESET_OPTIONS: tuple[str, ...] = ()
+VECTOR_RESET_OPTIONS = RESET_OPTIONS + ("reset_mask",)
+
+# matplotlib backends that open no window: with them "human" could show nothing
+_WINDOWLESS_BACKENDS = ("agg", "cairo", "pdf", "pgf", "ps", "svg", "template")
+
+
+def _no_window() -> str:
+    """Why matplotlib would open no window here ("" if it would). Told without importing
+    pyplot, which takes seconds and would slow down making every env, until something has
+    imported it: by MPLBACKEND if set, else as matplotlib's own choice of a backend goes,
+    a window wherever there is a display."""
+    if "matplotlib.pyplot" in sys.modules:
+        import matplotlib
+
+        backend = matplotlib.get_backend()
+    elif os.environ.get("MPLBACKEND"):
+        backend = os.environ["MPLBACKEND"]
+    elif sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "there is no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+    else:
+        return ""
+    return f"matplotlib's backend {backend!r} opens none" if backend.lower() in _WINDOWLESS_BACKENDS else ""
+
+
 def _check_render_mode(render_mode, modes) -> None:
     if render_mode is not None and render_mode not in modes:
         raise ValueError(f"render_mode={render_mode!r} is not supported; use None or one of {modes}")
 
 
+def _check_options(options, known: tuple[str, ...]) -> dict:
+    """``reset``'s options: None or a dict of the ``known`` keys."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise TypeError(f"options={options!r} must be a dict or None" + (f" (keys: {list(known)})" if known else ""))
+    unknown = [k for k in options if k not in known]
+    if unknown:
+        takes = f"the known keys are {list(known)}" if known else "this env takes no options: give None or {}"
+        raise ValueError(f"reset(options=...) has unknown key(s) {unknown}; {takes}")
+    return options
+
+
 def _member_info(info: dict, i: int) -> dict:
-    return {k: (v[i] if isinstance(v, np.ndarray) and v.ndim else v) for k, v in info.items()}
+    # A numpy bool becomes Python's: Gymnasium's vector envs stack a numpy bool (not a
+    # np.number) into an object array, a Python bool into a bool array.
+    out = {}
+    for k, v in info.items():
+        v = v[i] if isinstance(v, np.ndarray) and v.ndim else v
+        out[k] = bool(v) if isinstance(v, np.bool_) else v
+    return out
 
 
 # Observations are arrays (B, n) or, for a goal-conditioned task, dicts of them.
@@ -65,10 +113,16 @@ class DropEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
     def __init__(self, render_mode: str | None = None, **kwargs):
-        _check_render_mode(render_mode, self.metadata["render_modes"])
+        # the modes that work here: "human" only where matplotlib can open a window
+        no_window = _no_window()
+        modes = [m for m in type(self).metadata["render_modes"] if m != "human" or not no_window]
+        if render_mode == "human" and no_window:
+            raise ValueError(f"render_mode='human' is not supported here: it needs a window and {no_window}; use "
+                             f"None or one of {modes}, or run with a display and a window backend (MPLBACKEND=TkAgg)")
+        _check_render_mode(render_mode, modes)
         self.core = make_core(self.task_class, 1, kwargs, self.defaults)
         self.render_mode = render_mode
-        self.metadata = {**type(self).metadata, "render_fps": self.core.config.render_fps}
+        self.metadata = {**type(self).metadata, "render_modes": modes, "render_fps": self.core.config.render_fps}
         self.action_space = self.core.action_space
         self.observation_space = self.core.observation_space
         self._figure = None
@@ -79,6 +133,7 @@ class DropEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self.core.check_open()
+        _check_options(options, RESET_OPTIONS)
         super().reset(seed=check_seed(seed))
         # The member draws its perturbation from the env's own RNG, so Gymnasium's seeding
         # rules (reset(seed) reseeds, reset() continues) hold as for any env.
@@ -109,7 +164,7 @@ class DropEnv(gym.Env):
     def _show(self, frame: np.ndarray) -> None:
         import matplotlib
 
-        if matplotlib.get_backend().lower() in ("agg", "pdf", "svg", "ps", "cairo", "template"):
+        if matplotlib.get_backend().lower() in _WINDOWLESS_BACKENDS:
             if self._figure is None:
                 warnings.warn(f"render_mode='human' needs an interactive matplotlib backend, not "
                               f"{matplotlib.get_backend()!r} (headless?); frames are not shown", stacklevel=3)
@@ -164,7 +219,8 @@ class DropVectorEnv(VectorEnv):
     Every info entry ``key`` comes with a mask ``info["_key"]`` saying which members have
     it: a member reset in this step has its reset info (none), so its slots hold 0 (None
     for strings). Time limits are applied here (``max_episode_steps``), since no
-    TimeLimit wrapper sits around a vector env.
+    TimeLimit wrapper sits around a vector env, by TimeLimit's rule: the limit's step has
+    ``truncated`` True, also when the member terminates in it.
     """
 
     task_class: type = None
@@ -201,10 +257,9 @@ class DropVectorEnv(VectorEnv):
         self.core.check_open()
         n = self.num_envs
         seeds = _member_seeds(seed, n)
-        if options is not None and not isinstance(options, dict):
-            raise TypeError(f"options={options!r} must be a dict or None, e.g. {{'reset_mask': mask}}")
+        options = _check_options(options, VECTOR_RESET_OPTIONS)
         mask = np.ones(n, bool)
-        if options and "reset_mask" in options:
+        if "reset_mask" in options:
             mask = np.asarray(options["reset_mask"])
             if mask.shape != (n,):
                 raise ValueError(f"options['reset_mask'] has shape {mask.shape}; expected ({n},)")
@@ -227,7 +282,8 @@ class DropVectorEnv(VectorEnv):
         if self.max_episode_steps is None:
             truncated = np.zeros(self.num_envs, bool)
         else:
-            truncated = (self.core.elapsed >= self.max_episode_steps) & ~terminated
+            # as Gymnasium's TimeLimit: the limit's step truncates, even one that also terminates
+            truncated = self.core.elapsed >= self.max_episode_steps
         done = terminated | truncated
         has_info = np.ones(self.num_envs, bool)
         extra = {}
