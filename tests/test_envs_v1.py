@@ -441,6 +441,24 @@ def test_shape_trains_with_sb3_her(copy_info_dict):
         == [1.0, 0.0]
 
 
+def test_her_trains_through_gym_make():
+    """Through gym.make's wrappers (whose ``compute_reward`` SB3's check_env cannot see:
+    it checks ``env.unwrapped``, test_sb3_check_env) SB3's HerReplayBuffer still reaches
+    the env's compute_reward, and SAC trains on it."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    env = gym.make("drop_env/DropShape-v1", max_episode_steps=6)
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
+                replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future"),
+                learning_starts=12, batch_size=8, seed=0, device="cpu")
+    model.learn(total_timesteps=20)
+    assert model.num_timesteps == 20 and model.replay_buffer.size() == 20
+    achieved, desired = np.eye(6)[[1, 1]], np.eye(6)[[1, 2]]
+    infos = [{"reward_control": -0.25}, {}]
+    assert model.get_env().env_method("compute_reward", achieved, desired, infos, indices=[0])[0].tolist() \
+        == env.unwrapped.compute_reward(achieved, desired, infos).tolist() == [0.75, 0.0]
+
+
 def test_step_check_compares_the_same_members(capsys):
     """benchmarks/v1_step_check.py on two members for two steps: its JSON line holds the
     agreement of dt = 0.04 with dt = 0.001, which is tight this early."""
