@@ -246,6 +246,30 @@ def test_shape_reward_is_compute_reward_bitwise():
         assert venv.unwrapped.compute_reward(obs["achieved_goal"], desired, info).tobytes() == r.tobytes()
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_compute_reward_refuses_non_finite_goals_and_reward_terms(bad):
+    env = DropShapeEnv()
+    one_hot = np.eye(6, dtype=np.float32)[[0, 1]]
+    broken = one_hot.copy()
+    broken[1, 3] = bad  # one entry of one transition in a batch
+    with pytest.raises(ValueError, match=r"^achieved_goal holds NaN or inf; give finite goals"):
+        env.compute_reward(broken, one_hot, {})
+    with pytest.raises(ValueError, match=r"^desired_goal holds NaN or inf; give finite goals"):
+        env.compute_reward(one_hot, broken, {})
+    with pytest.raises(ValueError, match=r"^info\['reward_control'\] holds NaN or inf; give the info the env returned"):
+        env.compute_reward(one_hot, one_hot, [{"reward_control": 0.0}, {"reward_control": bad}])
+    assert env.compute_reward(one_hot, one_hot, {}).tolist() == [1.0, 1.0]
+
+
+def test_a_hold_longer_than_any_episode_never_switches():
+    """A hold as long as a step counter can count (1e18 time units, 2.5e17 steps) is valid:
+    the target stays."""
+    env = DropShapeEnv(hold_range=(1e18, 1e18))
+    env.reset(seed=0)
+    lobes = {env.step(np.zeros(2, np.float32))[4]["desired_lobes"] for _ in range(3)}
+    assert len(lobes) == 1 and env.core.task.steps_left[0] == 250_000_000_000_000_000 - 3
+
+
 def test_shape_switching_is_seeded_and_follows_the_holds():
     env = gym.make("drop_env/DropShape-v1", **SHORT_HOLDS)
     actions = np.zeros((40, 2), np.float32)
@@ -288,11 +312,17 @@ def test_shape_dict_spaces_through_the_sb3_adapter():
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(goals=(4,)), ValueError, r"goals=\(4,\) must hold at least two"),
     (dict(goals=(4, 4)), ValueError, r"at least two different"),
-    (dict(goals=(4, 13)), ValueError, r"target_lobes=13 exceeds 12"),
+    (dict(goals=[4, 13]), ValueError, r"goals=\(4, 13\) holds \[13\], more lobes than ring 3 \(24 masses\) can "
+                                      r"show; give lobe counts from 1 to 12, e.g. REACHABLE_LOBES=\(4, 5, 7, 8, 9, 10\)$"),
+    (dict(goals=(4, 8), layers=(1, 6, 12)), ValueError, r"goals=\(4, 8\) holds \[8\], more lobes than ring 2 "
+                                                        r"\(12 masses\) can show; give lobe counts from 1 to 6$"),
     (dict(goals=4), TypeError, r"goals=4 must be a sequence"),
     (dict(goals=(4, 5.5)), TypeError, r"goals\[1\]=5.5 must be an integer"),
     (dict(hold_range=(10.0, 5.0)), ValueError, r"hold_range=\(10.0, 5.0\) has max < min"),
     (dict(hold_range=(0.0, 5.0)), ValueError, r"hold_range\[0\]=0.0 must be a finite number in \(0, inf\)"),
+    (dict(hold_range=(1e300, 1e301)), ValueError, r"hold_range=\(1e\+300, 1e\+301\) holds a target for up to "
+                                                  r"2.5e\+300 control intervals of 4, more than the 9223372036854775806 "
+                                                  r"steps an episode can count; give holds below 3.69e\+19 time units"),
     (dict(success_threshold=None), ValueError, r"success_threshold=None"),
     (dict(success_threshold=1.5), ValueError, r"success_threshold=1.5 must be a finite number in \(0, 1\]"),
     (dict(target_lobes=4), TypeError, r"unknown keyword argument\(s\) \['target_lobes'\]"),

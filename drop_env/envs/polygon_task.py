@@ -40,14 +40,20 @@ class PolygonTask:
 
     def bind(self, network: Network, equilibrium: np.ndarray, config=None) -> "_PolygonRun":
         """The task for ``network``; deviations are measured from ``equilibrium``."""
-        ring = self.layer if self.layer > 0 else len(network.layers) + self.layer
-        if not 1 <= ring < len(network.layers):
-            raise ValueError(f"layer={self.layer} is not a ring of layers={network.layers}")
-        n_lobes = network.layers[ring] // 2
+        ring, n_lobes = ring_lobes(network, self.layer)
         if self.target_lobes > n_lobes:
             raise ValueError(f"target_lobes={self.target_lobes} exceeds {n_lobes}, the most lobes ring {ring} "
                              f"({network.layers[ring]} masses) can show")
         return _PolygonRun(self, network, ring, radii(equilibrium)[network.layer_slices[ring]])
+
+
+def ring_lobes(network: Network, layer: int) -> tuple[int, int]:
+    """The ring ``layer`` names (an index into ``network.layers``) and the most lobes it
+    can show (half its masses)."""
+    ring = layer if layer > 0 else len(network.layers) + layer
+    if not 1 <= ring < len(network.layers):
+        raise ValueError(f"layer={layer} is not a ring of layers={network.layers}")
+    return ring, network.layers[ring] // 2
 
 
 def success(score: np.ndarray, threshold: float, alive: np.ndarray | None) -> np.ndarray:

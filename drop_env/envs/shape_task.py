@@ -23,7 +23,11 @@ from gymnasium import spaces
 
 from ..network.network import Network
 from .checks import integer, real, ring_index, success_threshold
-from .polygon_task import PolygonTask, success
+from .polygon_task import PolygonTask, ring_lobes, success
+from .v1 import REACHABLE_LOBES
+
+# Holds are counted in int64 steps, as an episode's steps are: a longer one cannot be drawn.
+MAX_HOLD_STEPS = np.iinfo(np.int64).max - 1
 
 
 def _goals(value) -> tuple[int, ...]:
@@ -82,6 +86,12 @@ class ShapeTask:
         put("success_threshold", threshold)
 
     def bind(self, network: Network, equilibrium: np.ndarray, config) -> "_ShapeRun":
+        ring, n_lobes = ring_lobes(network, self.layer)
+        too_many = [g for g in self.goals if g > n_lobes]
+        if too_many:
+            example = f", e.g. REACHABLE_LOBES={REACHABLE_LOBES}" if max(REACHABLE_LOBES) <= n_lobes else ""
+            raise ValueError(f"goals={self.goals} holds {too_many}, more lobes than ring {ring} "
+                             f"({network.layers[ring]} masses) can show; give lobe counts from 1 to {n_lobes}{example}")
         polygon = PolygonTask(target_lobes=max(self.goals), layer=self.layer,
                               deform_floor=self.deform_floor).bind(network, equilibrium, config)
         interval = config.n_substeps * config.dt
@@ -98,6 +108,10 @@ class _ShapeRun:
         self.goals = np.array(task.goals)
         lo, hi = task.hold_range
         self.hold_steps = (max(1, round(lo / interval)), max(1, round(hi / interval)))
+        if self.hold_steps[1] > MAX_HOLD_STEPS:
+            raise ValueError(f"hold_range={task.hold_range} holds a target for up to {hi / interval:.3g} control "
+                             f"intervals of {interval:g}, more than the {MAX_HOLD_STEPS} steps an episode can count; "
+                             f"give holds below {MAX_HOLD_STEPS * interval:.3g} time units, e.g. (800.0, 1200.0)")
         self.target = self.steps_left = self.switched = self.achieved = self.schedules = None
 
     # -- the goal-conditioned observation ------------------------------------------
@@ -174,6 +188,9 @@ def _info_term(info, key: str, shape) -> np.ndarray:
         value = np.asarray(info.get(key, 0.0), dtype=np.float64)
     else:
         value = np.array([d.get(key, 0.0) for d in np.asarray(info, dtype=object).ravel()], dtype=np.float64)
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"info[{key!r}] holds NaN or inf; give the info the env returned with the transition "
+                         "(its reward terms are finite)")
     return np.broadcast_to(value.reshape(value.shape if value.ndim else ()), shape)
 
 
@@ -183,7 +200,11 @@ def _goal(name: str, value) -> np.ndarray:
     if goal.dtype.kind not in "iuf" or goal.ndim == 0:
         raise TypeError(f"{name}={value!r} must be an array of real numbers (the lobe shares or a one-hot "
                         "over the goals), e.g. obs['achieved_goal']")
-    return goal.astype(np.float32).astype(np.float64)
+    goal = goal.astype(np.float32).astype(np.float64)
+    if not np.all(np.isfinite(goal)):
+        raise ValueError(f"{name} holds NaN or inf; give finite goals as the env returns them "
+                         "(lobe shares in [0, 1], a blown-up member's are 0), e.g. obs['achieved_goal']")
+    return goal
 
 
 def compute_reward(achieved_goal, desired_goal, info, n_goals: int | None = None) -> np.ndarray | float:
