@@ -377,6 +377,67 @@ def test_v0_rollouts_are_not_within_tolerance_of_each_other():
         assert np.abs(np.diff(obs, axis=0)).max() > 1e3 * (V0_ATOL + V0_RTOL * np.abs(obs).max())
 
 
+# Rollouts of the v1 envs stored as numbers (tests/data/v1_rollouts.json), recorded before
+# the v2 ids existed: later versions change none of v1's, within the v0 tolerance above.
+V1_ROLLOUT_IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
+V1_ROLLOUTS_FILE = Path(__file__).parent / "data" / "v1_rollouts.json"
+# a′ = 4.5, f′ = 0.65, DropLocking-v1's held ratio-1 cell (docs/ENVIRONMENTS.md), as an action
+LOCKING_RATIO_1 = tuple(2 * (x - lo) / (hi - lo) - 1 for x, (lo, hi) in zip((4.5, 0.65), (v1.A_RANGE, v1.F_RANGE)))
+
+
+def v1_rollout(env_id: str, backend: str) -> dict:
+    """The stored rollout of ``env_id``, run again on ``backend``: observations (a dict's
+    per key), rewards and every step's scores of all targets."""
+    kw = SHORT_HOLDS if "Shape" in env_id else {}
+    env = gym.make(env_id, backend=backend, **kw)
+    obs, _ = env.reset(seed=3)
+    if "Locking" in env_id:
+        actions = np.tile(np.array(LOCKING_RATIO_1, np.float32), (12, 1))
+    else:
+        actions = np.random.default_rng(11).uniform(-1, 1, (6, 2)).astype(np.float32)
+    key = "lock_scores" if "Locking" in env_id else "lobe_shares"
+    observations, rewards, scores = [obs], [], []
+    for u in actions:
+        obs, r, terminated, _, info = env.step(u)
+        assert not terminated
+        observations.append(obs)
+        rewards.append(float(r))
+        scores.append(np.asarray(info[key], np.float64).tolist())
+    if isinstance(obs, dict):
+        observations = {k: [np.asarray(o[k], np.float64).tolist() for o in observations] for k in sorted(obs)}
+    else:
+        observations = [np.asarray(o, np.float64).tolist() for o in observations]
+    return {"observations": observations, "rewards": rewards, key: scores}
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("env_id", V1_ROLLOUT_IDS)
+def test_v1_is_unchanged(env_id, backend):
+    stored = json.loads(V1_ROLLOUTS_FILE.read_text())["rollouts"][env_id]
+    got = v1_rollout(env_id, backend)
+    assert sorted(got) == sorted(stored)
+    for name, value in stored.items():
+        if isinstance(value, dict):
+            assert sorted(got[name]) == sorted(value)
+            for k in value:
+                np.testing.assert_allclose(got[name][k], value[k], rtol=V0_RTOL, atol=V0_ATOL, err_msg=k)
+        else:
+            np.testing.assert_allclose(got[name], value, rtol=V0_RTOL, atol=V0_ATOL, err_msg=name)
+
+
+def test_v1_rollouts_move_beyond_the_tolerance():
+    """Every stored series changes by far more than the tolerance along the rollout, so the
+    comparison above can fail; the locking scores rise from 0 to a lock."""
+    stored = json.loads(V1_ROLLOUTS_FILE.read_text())["rollouts"]
+    for env_id, rollout in stored.items():
+        obs = rollout["observations"]
+        for series in (obs.values() if isinstance(obs, dict) else [obs]):
+            x = np.array(series)
+            assert np.abs(np.diff(x, axis=0)).max() > 1e3 * (V0_ATOL + V0_RTOL * np.abs(x).max()), env_id
+    assert max(max(s) for s in stored["drop_env/DropLocking-v1"]["lock_scores"]) > 0.5
+    assert len(set(map(tuple, stored["drop_env/DropShape-v1"]["observations"]["desired_goal"]))) >= 2
+
+
 def test_achievability_v1_reports_its_json(capsys):
     """A tiny survey of every v1 id runs end to end and its last line holds the lists and
     the shape task's ratio, consistent with its rows."""
