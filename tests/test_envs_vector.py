@@ -130,28 +130,29 @@ def test_vector_reset_mask_and_seeds():
 
 
 def test_reset_takes_the_known_options_only():
-    """An unknown ``reset(options=...)`` key is refused, naming the known ones: none for a
-    single env, ``reset_mask`` for a vector env; Gymnasium's SyncVectorEnv takes the mask
-    itself and hands the single envs what is left."""
+    """An unknown ``reset(options=...)`` key is refused, naming the known ones: ``start``
+    for a single env, with ``reset_mask`` for a vector env; Gymnasium's SyncVectorEnv takes
+    the mask itself and hands the single envs what is left."""
     single = gym.make(IDS[0], **FAST)
     single.reset(seed=0, options={})
-    with pytest.raises(ValueError, match=r"^reset\(options=...\) has unknown key\(s\) \['start'\]; this env takes "
-                                         r"no options: give None or \{\}$"):
-        single.reset(options={"start": "lattice"})
-    with pytest.raises(TypeError, match=r"^options=5 must be a dict or None$"):
+    single.reset(seed=0, options={"start": "relaxed"})
+    with pytest.raises(ValueError, match=r"^reset\(options=...\) has unknown key\(s\) \['goal'\]; the known keys "
+                                         r"are \['start'\]$"):
+        single.reset(options={"goal": 4})
+    with pytest.raises(TypeError, match=r"^options=5 must be a dict or None \(keys: \['start'\]\)$"):
         single.reset(options=5)
     venv = make_vec(IDS[0], 2)
     venv.reset(seed=0, options={"reset_mask": np.array([True, False])})
     with pytest.raises(ValueError, match=r"^reset\(options=...\) has unknown key\(s\) \['reset_masks'\]; the known "
-                                         r"keys are \['reset_mask'\]$"):
+                                         r"keys are \['start', 'reset_mask'\]$"):
         venv.reset(options={"reset_masks": np.array([True, False])})
-    with pytest.raises(TypeError, match=r"^options=5 must be a dict or None \(keys: \['reset_mask'\]\)$"):
+    with pytest.raises(TypeError, match=r"^options=5 must be a dict or None \(keys: \['start', 'reset_mask'\]\)$"):
         venv.reset(options=5)
     sync = SyncVectorEnv([lambda: gym.make(IDS[0], **FAST)] * 2)
     sync.reset(seed=0)
     assert sync.reset(options={"reset_mask": np.array([False, True])})[0].shape == (2, 30)
-    with pytest.raises(ValueError, match=r"unknown key\(s\) \['start'\]"):
-        sync.reset(options={"start": "lattice"})
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['goal'\]"):
+        sync.reset(options={"goal": 4})
 
 
 @pytest.mark.parametrize("seed, error, match", [

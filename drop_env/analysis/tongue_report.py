@@ -86,6 +86,24 @@ def summarize(tmap: TongueMap) -> dict:
     return out
 
 
+def holding_constants(tmap: TongueMap, a_range, f_range) -> tuple[tuple[int, float, float], ...]:
+    """Per lobe count, the constant (a′, f′) of the map inside the box that holds it best:
+    among the cells whose first start settles in that count and whose second start does
+    not settle in another (so the cell is no edge of two tongues), the highest share.
+    Returns (lobes, a′, f′) triples, lobe counts ascending; counts without such a cell
+    are left out."""
+    first, settled = tmap.first, tmap.settled
+    inside = ((tmap.a >= a_range[0] - 1e-9) & (tmap.a <= a_range[1] + 1e-9)
+              & (tmap.f >= f_range[0] - 1e-9) & (tmap.f <= f_range[1] + 1e-9))
+    out = []
+    for n in np.unique(first["dominant"][settled[0]]):
+        ok = inside & settled[0] & (first["dominant"] == n) & ~(settled[1] & (tmap.second["dominant"] != n))
+        if ok.any():
+            i = np.flatnonzero(ok)[np.argmax(first["share"][ok])]
+            out.append((int(n), round(float(tmap.a[i]), 6), round(float(tmap.f[i]), 6)))
+    return tuple(out)
+
+
 def _rgba(tmap: TongueMap, start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """RGBA image (n_f, n_a, 4) of a start: the dominant lobe count's colour, faded
     where it is not settled; white without a polygon; black folded; dark red blown up."""

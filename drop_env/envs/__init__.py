@@ -1,13 +1,17 @@
 """Gymnasium environments on the drop model, registered on ``import drop_env``:
-``drop_env/DropPolygon-v0``, ``drop_env/DropLocking-v0`` and, on the v1 configuration
+``drop_env/DropPolygon-v0``, ``drop_env/DropLocking-v0``; on the v1 configuration
 (:mod:`drop_env.envs.v1`), ``drop_env/DropPolygon-v1``, ``drop_env/DropLocking-v1`` and
-``drop_env/DropShape-v1`` (see docs/ENVIRONMENTS.md)."""
+``drop_env/DropShape-v1``; on the v2 configuration (:mod:`drop_env.envs.v2`),
+``drop_env/DropPolygon-v2``, ``drop_env/DropLocking-v2`` and ``drop_env/DropShape-v2``
+(see docs/ENVIRONMENTS.md)."""
 from gymnasium.envs.registration import register, registry
 
-from . import v1
-from .locking import DropLockingEnv, DropLockingV1Env, DropLockingV1VectorEnv, DropLockingVectorEnv
-from .polygon import DropPolygonEnv, DropPolygonV1Env, DropPolygonV1VectorEnv, DropPolygonVectorEnv
-from .shape import DropShapeEnv, DropShapeVectorEnv
+from . import v1, v2
+from .locking import (DropLockingEnv, DropLockingV1Env, DropLockingV1VectorEnv, DropLockingV2Env,
+                      DropLockingV2VectorEnv, DropLockingVectorEnv)
+from .polygon import (DropPolygonEnv, DropPolygonV1Env, DropPolygonV1VectorEnv, DropPolygonV2Env,
+                      DropPolygonV2VectorEnv, DropPolygonVectorEnv)
+from .shape import DropShapeEnv, DropShapeV2Env, DropShapeV2VectorEnv, DropShapeVectorEnv
 from .v1 import REACHABLE_LOBES, REACHABLE_RATIOS
 
 MAX_EPISODE_STEPS = 200  # v0's
@@ -24,6 +28,12 @@ _IDS = {
                                 "drop_env.envs.locking:DropLockingV1VectorEnv", v1.MAX_EPISODE_STEPS["locking"]),
     "drop_env/DropShape-v1": ("drop_env.envs.shape:DropShapeEnv", "drop_env.envs.shape:DropShapeVectorEnv",
                               v1.MAX_EPISODE_STEPS["shape"]),
+    "drop_env/DropPolygon-v2": ("drop_env.envs.polygon:DropPolygonV2Env",
+                                "drop_env.envs.polygon:DropPolygonV2VectorEnv", v2.MAX_EPISODE_STEPS["polygon"]),
+    "drop_env/DropLocking-v2": ("drop_env.envs.locking:DropLockingV2Env",
+                                "drop_env.envs.locking:DropLockingV2VectorEnv", v2.MAX_EPISODE_STEPS["locking"]),
+    "drop_env/DropShape-v2": ("drop_env.envs.shape:DropShapeV2Env", "drop_env.envs.shape:DropShapeV2VectorEnv",
+                              v2.MAX_EPISODE_STEPS["shape"]),
 }
 for _id, (_entry, _vector, _steps) in _IDS.items():
     if _id not in registry:  # importing twice (e.g. reload) must not warn
@@ -31,4 +41,6 @@ for _id, (_entry, _vector, _steps) in _IDS.items():
 
 __all__ = ["DropPolygonEnv", "DropPolygonVectorEnv", "DropLockingEnv", "DropLockingVectorEnv",
            "DropPolygonV1Env", "DropPolygonV1VectorEnv", "DropLockingV1Env", "DropLockingV1VectorEnv",
-           "DropShapeEnv", "DropShapeVectorEnv", "REACHABLE_LOBES", "REACHABLE_RATIOS", "MAX_EPISODE_STEPS"]
+           "DropShapeEnv", "DropShapeVectorEnv", "DropPolygonV2Env", "DropPolygonV2VectorEnv", "DropLockingV2Env",
+           "DropLockingV2VectorEnv", "DropShapeV2Env", "DropShapeV2VectorEnv", "REACHABLE_LOBES", "REACHABLE_RATIOS",
+           "MAX_EPISODE_STEPS"]

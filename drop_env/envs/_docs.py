@@ -100,3 +100,31 @@ def v1_section(steps: int, time_units: float) -> str:
     ``drop_env.envs.REACHABLE_LOBES`` and ``REACHABLE_RATIOS`` list the targets constant
     forcing holds in the v1 box (docs/ENVIRONMENTS.md).
 """
+
+
+def v2_section(steps: int, time_units: float, what: str) -> str:
+    """What the v2 configuration (:mod:`drop_env.envs.v2`) changes in the v1 sections above."""
+    return f"""
+    ## v2 configuration
+
+    The v1 configuration above with (:mod:`drop_env.envs.v2`; every default can be given
+    as a keyword): {what}
+
+    - ``obs_mode="interval"``: the observation is the feature vector above followed by
+      what the task measured over the last interval (zero after a reset): the polygon
+      task's lobe shares of every count 1..K of its ring, or the locking task's lock score
+      of every ratio it knows (1, 2, 4, 8), then the in-phase and then the quadrature
+      parts of every lobe count's power against the forcing, 2K entries
+      (:mod:`drop_env.envs.interval`): 66 entries for the polygon and shape tasks, 58 for
+      the locking task, with the default layers. The forcing applied over the interval is
+      the tail's a′, f′.
+    - ``start``: ``"relaxed"``, ``"held:N"`` or ``"random"`` (:mod:`drop_env.envs.starts`,
+      ``reset(options={{"start": ...}})`` for one reset); ``held_constants`` the holding
+      constant per lobe count (``drop_env.envs.v2.HELD_CONSTANTS``: 4, 5, 7, 8, 9, 10);
+      ``reset`` returns ``info["start_lobes"]`` (the held shape, 0 for the relaxed start).
+    - ``b_range``, ``stiffness_range``, ``impulse_rate``, ``impulse_size``
+      (:mod:`drop_env.envs.dynamics`): ``info`` then carries ``b``, ``stiffness`` and
+      ``impulse`` (this step's size, 0 for none).
+
+    Registered ``max_episode_steps``: {steps} ({time_units:g} time units).
+"""

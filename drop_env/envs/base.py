@@ -36,8 +36,9 @@ def make_core(task_class, batch: int, kwargs: dict, defaults: dict | None = None
 
 
 # The keys ``reset(options=...)`` takes, in one place, so that an option every env gains is
-# added once; the vector envs take ``reset_mask`` too.
-RESET_OPTIONS: tuple[str, ...] = ()
+# added once; the vector envs take ``reset_mask`` too. ``start``: where this reset starts
+# (:mod:`drop_env.envs.starts`: the scene's own start, "held:N" or "random").
+RESET_OPTIONS: tuple[str, ...] = ("start",)
 VECTOR_RESET_OPTIONS = RESET_OPTIONS + ("reset_mask",)
 
 # matplotlib backends that open no window: with them "human" could show nothing
@@ -133,15 +134,17 @@ class DropEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self.core.check_open()
-        _check_options(options, RESET_OPTIONS)
+        options = _check_options(options, RESET_OPTIONS)
+        start = self.core.parse_start(options["start"]) if "start" in options else None
         super().reset(seed=check_seed(seed))
         # The member draws its perturbation from the env's own RNG, so Gymnasium's seeding
         # rules (reset(seed) reseeds, reset() continues) hold as for any env.
         self.core.rngs[0] = self.np_random
-        self.core.reset(np.array([0]))
+        self.core.reset(np.array([0]), start)
         if self.render_mode == "human":
             self.render()
-        return obs_row(self.core.observe(), 0), {}
+        info = {"start_lobes": int(self.core.start_lobes[0])} if self.core.config.held_shapes else {}
+        return obs_row(self.core.observe(), 0), info
 
     def step(self, action):
         u = np.asarray(action)
@@ -265,13 +268,17 @@ class DropVectorEnv(VectorEnv):
                 raise ValueError(f"options['reset_mask'] has shape {mask.shape}; expected ({n},)")
             if mask.dtype != bool:
                 raise TypeError(f"options['reset_mask'] has dtype {mask.dtype}; give a boolean array of shape ({n},)")
+        start = self.core.parse_start(options["start"]) if "start" in options else None
         super().reset(seed=None if seeds is None or _is_sequence(seed) else seeds[0])
         index = np.nonzero(mask)[0]
         if seeds is not None:
             self.core.seed(index, [seeds[i] for i in index])
-        self.core.reset(index)
+        self.core.reset(index, start)
         self._ended[index] = False
-        return self.core.observe(), {}
+        info = {}
+        if self.core.config.held_shapes:  # the held shape each member reset here started from (0: none)
+            info = {"start_lobes": np.where(mask, self.core.start_lobes, 0), "_start_lobes": mask.copy()}
+        return self.core.observe(), info
 
     def step(self, actions):
         pending = np.nonzero(self._ended)[0]

@@ -7,6 +7,7 @@ was made.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 
@@ -15,8 +16,10 @@ from ..kernel.backends import BACKENDS
 from ..physics.stability import Stability
 from ..scene import Scene
 from .checks import flag, integer, real
+from .dynamics import value_range
+from .starts import HeldProtocol, check_constants_in_box, held_constants, parse_start
 
-OBS_MODES = ("features", "full")
+OBS_MODES = ("features", "full", "interval")
 
 # The regime map of the paper (its figures use 0.5 <= a' <= 7.12, 1.22 <= f' <= 1.8 and
 # its bifurcation diagram spans roughly these ranges): the defaults of the action mapping.
@@ -44,7 +47,17 @@ class EnvConfig:
         rule, layers, edges: the network (:class:`drop_env.NetworkSpec`).
         damping, b, integrator, dt, adaptive, rtol, atol: the model and its integrator
             (:class:`drop_env.Scene`; with ``adaptive`` a substep is one interval dt).
-        start: ``"relaxed"`` (static equilibrium, default) or ``"lattice"``.
+        start: where ``reset`` starts (:mod:`drop_env.envs.starts`): ``"relaxed"`` (static
+            equilibrium, default), ``"lattice"`` (the pre-stressed lattice, which is then
+            also the reference of the observation), ``"held:N"`` (a drop held in N lobes)
+            or ``"random"`` (a held shape drawn at reset); ``reset(options={"start": ...})``
+            overrides it for one reset.
+        held_constants: (lobes, a′, f′) per shape a ``"held:N"`` start can hold (each
+            inside the action box); () by default, :data:`drop_env.envs.v2.HELD_CONSTANTS`
+            in the v2 ids.
+        held_protocol: how the pool of held states is made (:class:`~drop_env.envs.starts.HeldProtocol`).
+        cache_dir: where that pool is cached (None: ``$DROP_ENV_CACHE``, else the user's
+            cache folder, ``~/.cache/drop_env``).
         perturbation: standard deviation of the Gaussian displacement of every free mass
             coordinate drawn at reset from the env's RNG (breaks the 8-fold symmetry).
         control_interval: simulated time an action is held (rounded to whole substeps).
@@ -52,8 +65,10 @@ class EnvConfig:
             default to their task's ``default_sample_every``: 50 polygon, 10 locking).
         a_range, f_range: the forcing amplitude a′ and frequency f′ that actions -1 and +1
             map to.
-        obs_mode: ``"features"`` (a short documented vector) or ``"full"`` (all positions
-            and velocities).
+        obs_mode: ``"features"`` (a short documented vector), ``"full"`` (all positions
+            and velocities) or ``"interval"`` (the features, then what the task measured
+            over the last interval: its scores and the phases of the ring's lobe counts
+            against the forcing; the v2 ids').
         control_cost: weight of the cost ``control_cost * (a′ / a_max)²`` subtracted from
             the reward each step.
         instability_penalty: subtracted from the reward on the step at which the
@@ -61,6 +76,11 @@ class EnvConfig:
         backend: kernel backend, ``"numba"`` (fast), ``"numpy"`` (reference) or
             ``"torch"`` (its CPU device; a batch of envs gains from it only on a GPU).
         stability: blow-up limits (:class:`drop_env.Stability`).
+        b_range, stiffness_range: None (fixed: ``b`` and 1) or (lo, hi): each episode
+            draws its member's damping b′ and spring stiffness uniformly from the range
+            (:mod:`drop_env.envs.dynamics`).
+        impulse_rate, impulse_size: radial impulses per time unit (0: none) and the range
+            (lo, hi) of their size, the rms velocity change of the free masses.
         render_size: (width, height) of rendered frames in pixels.
     """
 
@@ -77,6 +97,9 @@ class EnvConfig:
     rtol: float = 1.0e-6
     atol: float = 1.0e-9
     start: str = "relaxed"
+    held_constants: tuple[tuple[int, float, float], ...] = ()
+    held_protocol: HeldProtocol = field(default_factory=HeldProtocol)
+    cache_dir: str | None = None
     perturbation: float = 0.01
     control_interval: float = 0.5
     sample_every: int = 10
@@ -87,6 +110,10 @@ class EnvConfig:
     instability_penalty: float = 10.0
     backend: str = "numba"
     stability: Stability = field(default_factory=Stability)
+    b_range: tuple[float, float] | None = None
+    stiffness_range: tuple[float, float] | None = None
+    impulse_rate: float = 0.0
+    impulse_size: tuple[float, float] = (0.0, 0.0)
     render_size: tuple[int, int] = (400, 400)
 
     def __post_init__(self):
@@ -105,6 +132,15 @@ class EnvConfig:
                                     hint="substeps between reward samples, e.g. 10"))
         if not isinstance(self.stability, Stability):
             raise TypeError(f"stability={self.stability!r} must be a drop_env.Stability, e.g. Stability(min_stretch=0.05)")
+        put("held_constants", held_constants(self.held_constants))
+        parse_start(self.start, self.held_shapes)
+        if not isinstance(self.held_protocol, HeldProtocol):
+            raise TypeError(f"held_protocol={self.held_protocol!r} must be a drop_env.envs.starts.HeldProtocol, "
+                            "e.g. HeldProtocol(seeds=4)")
+        if self.cache_dir is not None:
+            if not isinstance(self.cache_dir, (str, os.PathLike)):
+                raise TypeError(f"cache_dir={self.cache_dir!r} must be a folder (a str or a Path) or None")
+            put("cache_dir", os.fspath(self.cache_dir))
         # Building the scene (and with it the NetworkSpec) checks the physical options now,
         # before any kernel is compiled; the network's canonical form is what is stored.
         put("layers", self.scene.network.layers)
@@ -115,6 +151,21 @@ class EnvConfig:
                 f"not a multiple of sample_every={self.sample_every}; change one of them")
         put("a_range", _range("a_range", self.a_range, 0.0, "forcing amplitudes a′ >= 0, e.g. (0.0, 8.0)"))
         put("f_range", _range("f_range", self.f_range, 0.0, "forcing frequencies f′ >= 0, e.g. (1.0, 2.0)"))
+        check_constants_in_box(self.held_constants, self.a_range, self.f_range)
+        if self.held_constants:
+            self.held_protocol.steps(self.dt)  # its times must be whole substeps
+        put("b_range", value_range("b_range", self.b_range, positive=False,
+                                   hint="damping coefficients b′ >= 0, e.g. (0.5, 2.0), or None"))
+        put("stiffness_range", value_range("stiffness_range", self.stiffness_range, positive=True,
+                                           hint="spring stiffnesses > 0, e.g. (0.95, 1.05), or None"))
+        put("impulse_rate", real("impulse_rate", self.impulse_rate, low=0.0,
+                                 hint="impulses per time unit, e.g. 0.005, or 0 (none)"))
+        size = value_range("impulse_size", self.impulse_size, positive=False,
+                           hint="rms velocity changes >= 0, e.g. (0.05, 0.2)")
+        if size is None:
+            raise ValueError("impulse_size=None must be a pair (lo, hi) of sizes >= 0, e.g. (0.05, 0.2); "
+                             "switch impulses off with impulse_rate=0")
+        put("impulse_size", size)
         # Stroboscopic sampling finds a forcing period by the phase wrapping between two
         # samples; that needs less than half a period between samples.
         if self.f_range[1] * self.dt * self.sample_every >= 0.5:
@@ -135,6 +186,16 @@ class EnvConfig:
                             integer("render_size[1]", h, low=1, hint="pixels, e.g. (400, 400)")))
 
     @property
+    def held_shapes(self) -> tuple[int, ...]:
+        """The lobe counts a held start can hold."""
+        return tuple(sorted(n for n, _, _ in self.held_constants))
+
+    @property
+    def scene_start(self) -> str:
+        """The scene's start: the lattice, or the relaxed equilibrium (held starts are built from it)."""
+        return "lattice" if self.start == "lattice" else "relaxed"
+
+    @property
     def network_spec(self) -> NetworkSpec:
         return self.scene.network
 
@@ -145,7 +206,7 @@ class EnvConfig:
         return Scene(network=NetworkSpec(rule=self.rule, layers=tuple(self.layers), edges=self.edges),
                      damping=self.damping, b=self.b, forcing=True,
                      integrator=self.integrator, dt=self.dt, adaptive=self.adaptive, rtol=self.rtol,
-                     atol=self.atol, start=self.start,
+                     atol=self.atol, start=self.scene_start,
                      record=("positions", "phase"), record_every=self.sample_every,
                      stability=self.stability)
 

@@ -19,6 +19,8 @@ from ..kernel import build_kernel
 from ..physics.state import State
 from .checks import integer
 from .config import EnvConfig
+from .dynamics import Dynamics
+from .starts import HELD, RANDOM, RELAXED, HeldPool, build_pool, parse_start
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)
 
@@ -54,7 +56,12 @@ class DropCore:
         self.a = np.zeros(batch)
         self.f = np.zeros(batch)
         self.elapsed = np.zeros(batch, np.int64)
+        self.start = parse_start(config.start, config.held_shapes)  # what a reset starts from by default
+        self.start_lobes = np.zeros(batch, np.int64)  # the held shape each member started from (0: none)
+        self._pool: HeldPool | None = None
+        self.dynamics = Dynamics(config, batch, net)
         self.task.reset(batch, np.arange(batch), self.state, self.rngs)
+        self.dynamics.reset(np.arange(batch), self.rngs, self.state)
 
     # -- closing (a kernel pickles as its scene and options, so the core pickles as is) --
     def close(self) -> None:
@@ -71,7 +78,8 @@ class DropCore:
         net = self.network
         if self.config.obs_mode == "full":
             return 4 * net.n_masses + 4
-        return 2 * len(self._ring_layers) + sum(net.layers[L] // 2 for L in self._mode_layers) + 4
+        n = 2 * len(self._ring_layers) + sum(net.layers[L] // 2 for L in self._mode_layers) + 4
+        return n + (self.task.interval_size if self.config.obs_mode == "interval" else 0)
 
     def observe(self, index=slice(None)):
         """Observations of the members ``index``: float32 (b, obs_dim), or the task's
@@ -97,6 +105,8 @@ class DropCore:
             modes = [polygon_modes(pos, net, L, reference=ref).amplitude
                      for L, ref in zip(self._mode_layers, self._mode_refs)]
             parts = [mean_r, mean_r_dot] + modes + tail
+            if self.config.obs_mode == "interval":
+                parts.append(self.task.interval_features(index))
         return np.clip(np.concatenate(parts, axis=-1), -OBS_CLIP, OBS_CLIP).astype(np.float32)
 
     # -- reset and step ---------------------------------------------------------------
@@ -104,16 +114,42 @@ class DropCore:
         for i, s in zip(index, seeds):
             self.rngs[i] = seeding.np_random(s)[0]
 
-    def reset(self, index: np.ndarray) -> None:
-        """Members ``index`` start again at the equilibrium, displaced by a fresh draw from
-        their own RNG, at phase 0 with the forcing off until the first action."""
+    @property
+    def held_pool(self) -> HeldPool:
+        """The held states (:mod:`drop_env.envs.starts`), built or read from the cache on first use."""
+        if self._pool is None:
+            c = self.config
+            self._pool = build_pool(c.scene, c.held_constants, c.held_protocol, c.perturbation, c.backend, c.cache_dir)
+        return self._pool
+
+    def parse_start(self, start) -> tuple[str, int | None]:
+        """A start given to one reset (``options["start"]``): the scene's own, random or held."""
+        return parse_start(start, self.config.held_shapes, (self.config.scene_start,), name="options['start']")
+
+    def reset(self, index: np.ndarray, start: tuple[str, int | None] | None = None) -> None:
+        """Members ``index`` start again, with the forcing off until the first action:
+        at the equilibrium displaced by a fresh draw from their own RNG, at phase 0, or,
+        with a held ``start`` (default: the env's ``start``), at a state of the held pool
+        drawn from that RNG, displaced alike (see :mod:`drop_env.envs.starts`)."""
         self.check_open()
         index = np.asarray(index, dtype=np.int64)
         if len(index) == 0:
             return
+        kind, lobes = self.start if start is None else start
         p = self.config.perturbation
-        fresh = [self.kernel.initial_state(1, perturbation=p, rng=self.rngs[i], positions=self.equilibrium)
-                 for i in index]
+        if kind == RELAXED:
+            fresh = [self.kernel.initial_state(1, perturbation=p, rng=self.rngs[i], positions=self.equilibrium)
+                     for i in index]
+            self.start_lobes[index] = 0
+        else:
+            pool, shapes, fresh = self.held_pool, self.config.held_shapes, []
+            for i in index:
+                rng = self.rngs[i]
+                n = shapes[rng.integers(len(shapes))] if kind == RANDOM else lobes
+                j = pool.draw(n, rng)
+                fresh.append(self.kernel.initial_state(1, perturbation=p, rng=rng, positions=pool.positions[j],
+                                                       velocities=pool.velocities[j], phase=pool.phase[j]))
+                self.start_lobes[i] = n
         st = self.state
         # Every per-member field of the State, whatever fields it has: a reset member is
         # bitwise a fresh one (the adaptive step size and the cost counter included).
@@ -124,8 +160,10 @@ class DropCore:
         self.a[index] = 0.0
         self.f[index] = 0.0
         self.elapsed[index] = 0
-        # the task draws what it draws (a goal, say) after the perturbation, from the same RNGs
+        # the task draws what it draws (a goal, say) after the perturbation, from the same RNGs,
+        # and then the dynamics their parameters and impulses
         self.task.reset(self.batch, index, st, self.rngs)
+        self.dynamics.reset(index, self.rngs, st)
 
     def map_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """Check actions (B, 2), clip them to [-1, 1] and map them linearly to a′ and f′."""
@@ -150,7 +188,18 @@ class DropCore:
         self.check_open()
         a, f = self.map_actions(actions)
         was_alive = self.state.alive
-        roll = self.kernel.advance(self.state, self.config.n_substeps, a, f)
+        dyn = self.dynamics
+        kicked = np.zeros(0, np.int64)
+        if dyn.kicks:
+            start_step = self.state.step.copy()
+            kicked, before = dyn.kick(self.state, self.elapsed + 1)
+        roll = self.kernel.advance(self.state, self.config.n_substeps, a, f, **dyn.advance_kwargs())
+        if len(kicked):
+            # A kick the network could not take from its first substep leaves it frozen at
+            # the kicked state, which may not be finite: it goes back to its state before.
+            st = roll.state
+            bad = ~st.alive[kicked] & (st.fail_step[kicked] == start_step[kicked])
+            st.velocities[kicked[bad]] = before[bad]
         self.state, self.a, self.f = roll.state, a, f
         self.elapsed += 1
         periods = f * self.config.n_substeps * self.config.dt
@@ -166,6 +215,8 @@ class DropCore:
         instability = np.full(self.batch, "", dtype=object)
         if not alive.all():  # the reasons are strings: build them only when needed
             instability[~alive] = [r for r, ok in zip(self.state.reasons(), alive) if not ok]
+            for i in kicked[blew_up[kicked]]:
+                instability[i] += f" after an impulse of size {dyn.kicked[i]:.3g}"
         info.update({
             self.task.score_name: score,
             "reward_task": score,
@@ -175,6 +226,7 @@ class DropCore:
             "f": f.copy(),
             "time": self.state.time,
             "instability": instability,
+            **dyn.info(),
         })
         return self.observe(), reward, ~alive, info
 

@@ -1,7 +1,7 @@
 """``drop_env/DropLocking-v0``: make the vibrated drop respond at f_p / q."""
 from __future__ import annotations
 
-from . import _docs, v1
+from . import _docs, v1, v2
 from .base import DropEnv, DropVectorEnv
 from .locking_task import LockingTask
 
@@ -49,6 +49,8 @@ _DOC = """Steer a forced spring-mass drop into a response locked at 1/q of the f
     - v1: the same task on the v1 configuration (:mod:`drop_env.envs.v1`): a lower
       action box where more targets are reachable, RK4 at dt = 0.04, longer control
       intervals and episodes, ``info["is_success"]``; see docs/ENVIRONMENTS.md.
+    - v2: the v1 configuration with radial impulses, observing the last interval's lock
+      scores and mode phases (:mod:`drop_env.envs.v2`); see docs/ENVIRONMENTS.md.
 """
 
 
@@ -70,8 +72,21 @@ class DropLockingV1VectorEnv(DropLockingVectorEnv):
     defaults = v1.LOCKING
 
 
+class DropLockingV2Env(DropLockingEnv):
+    defaults = v2.LOCKING
+
+
+class DropLockingV2VectorEnv(DropLockingVectorEnv):
+    defaults = v2.LOCKING
+
+
 _V1 = _docs.v1_section(v1.MAX_EPISODE_STEPS["locking"], v1.EPISODE_TIME["locking"])
+_V2 = _docs.v2_section(v2.MAX_EPISODE_STEPS["locking"], v2.EPISODE_TIME["locking"], (
+    f"``impulse_rate={v2.IMPULSE_RATE:g}`` and ``impulse_size={v2.IMPULSE_SIZE}``, from the relaxed start: "
+    "building a lock from rest and keeping it against impulses."))
 DropLockingEnv.__doc__ = _DOC
 DropLockingVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
 DropLockingV1Env.__doc__ = _DOC + _V1
 DropLockingV1VectorEnv.__doc__ = _DOC + _V1 + DropVectorEnv.__doc__
+DropLockingV2Env.__doc__ = _DOC + _V1 + _V2
+DropLockingV2VectorEnv.__doc__ = _DOC + _V1 + _V2 + DropVectorEnv.__doc__

@@ -27,7 +27,8 @@ import numpy as np
 from ..observables import radii
 from ..network.network import Network
 from .checks import integer, real, ring_index, success_threshold
-from .polygon_task import success
+from .interval import polygon_interval
+from .polygon_task import observes_interval, success
 from .strobe import StrobeBuffer
 
 CANDIDATE_RATIOS = (1, 2, 4, 8)
@@ -93,28 +94,59 @@ class LockingTask:
         if max_strobes_per_step > self.lock_periods:
             raise ValueError(f"a control interval can hold {max_strobes_per_step} forcing periods, more than "
                              f"lock_periods={self.lock_periods}; raise lock_periods or shorten control_interval")
-        return _LockingRun(self, network.layer_slices[ring])
+        reference = radii(equilibrium)[network.layer_slices[ring]]
+        return _LockingRun(self, network.layer_slices[ring], network, ring, reference, observes_interval(config))
 
 
 class _LockingRun:
-    """The task bound to a network: the strobe buffers of B members and their scores."""
+    """The task bound to a network: the strobe buffers of B members and their scores.
+
+    With ``interval`` (``obs_mode="interval"``) it keeps what the last interval measured
+    for the observation: the lock score of every ratio it knows (``ratios``), then the
+    in-phase and the quadrature parts of the ring's lobe powers against the forcing
+    (:mod:`.interval`), zero after a reset."""
 
     score_name = "lock_score"
 
-    def __init__(self, task: LockingTask, ring: slice):
+    def __init__(self, task: LockingTask, ring: slice, network: Network | None = None, ring_number: int = -1,
+                 reference: np.ndarray | None = None, interval: bool = False):
         self.task, self.ring = task, ring
+        self.network, self.ring_number, self.reference = network, ring_number, reference
+        self.observes_interval = interval
         self.buffer: StrobeBuffer | None = None
         self.s2 = self.n_eval = None
+        self.measured = None
         self.ratios = tuple(q for q in CANDIDATE_RATIOS if q < task.lock_periods)
         if task.target_ratio not in self.ratios:
             self.ratios = tuple(sorted(self.ratios + (task.target_ratio,)))
+
+    @property
+    def interval_size(self) -> int:
+        return len(self.ratios) + 2 * ((self.ring.stop - self.ring.start) // 2)
+
+    def interval_features(self, index) -> np.ndarray:
+        return self.measured[index]
+
+    def measure(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> dict:
+        """What the locking reading takes from the interval's records: the ring's radii
+        ``x`` (B, T, n) and, when the observation shows them, the phase parts of its lobe
+        powers (:func:`.interval.polygon_interval`)."""
+        out = {"x": radii(samples[:, :, self.ring])}
+        if self.observes_interval:
+            out["phase_parts"] = polygon_interval(samples, phases, self.network, self.ring_number, self.reference,
+                                                  self.task.response_floor, periods)["phase_parts"]
+        return out
 
     def reset(self, batch: int, index: np.ndarray, state, rngs=None) -> None:
         width = self.ring.stop - self.ring.start
         if self.buffer is None or len(self.buffer.count) != batch:
             self.buffer = StrobeBuffer(batch, self.task.lock_periods, width)
             self.s2, self.n_eval = np.zeros(batch), np.zeros(batch, np.int64)
+            if self.observes_interval:
+                self.measured = np.zeros((batch, self.interval_size))
         self.s2[index], self.n_eval[index] = 0.0, 0
+        if self.observes_interval:
+            self.measured[index] = 0.0
         self.buffer.reset(index, state.phase[index], radii(state.positions[index, self.ring]))
 
     def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
@@ -122,7 +154,8 @@ class _LockingRun:
         """Score the interval's samples (B, T, N, 2) and phases (B, T); ``periods`` (B,)
         is how many forcing periods the interval lasted (f′ times its length)."""
         t = self.task
-        x = radii(samples[:, :, self.ring])  # (B, T, n)
+        reading = self.measure(samples, phases, periods)
+        x = reading["x"]  # (B, T, n)
         self.buffer.push(phases, x)
         X, valid = self.buffer.chronological()
         n_strobes = valid.sum(axis=1)
@@ -153,6 +186,9 @@ class _LockingRun:
         score = scores[:, self.ratios.index(t.target_ratio)]
         if t.success_threshold is not None:
             info["is_success"] = success(score, t.success_threshold, alive)
+        if self.observes_interval:
+            kept = np.concatenate([scores, reading["phase_parts"].reshape(len(scores), -1)], axis=1)
+            self.measured = kept if alive is None else np.where(alive[:, None], kept, 0.0)
         return score, info
 
     @staticmethod

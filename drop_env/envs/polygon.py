@@ -1,7 +1,7 @@
 """``drop_env/DropPolygon-v0``: hold the vibrated drop in a polygon of n lobes."""
 from __future__ import annotations
 
-from . import _docs, v1
+from . import _docs, v1, v2
 from .base import DropEnv, DropVectorEnv
 from .polygon_task import PolygonTask
 
@@ -40,6 +40,9 @@ _DOC = """Steer a forced spring-mass drop into a polygon with ``target_lobes`` l
     - v1: the same task on the v1 configuration (:mod:`drop_env.envs.v1`): a lower
       action box where more targets are reachable, RK4 at dt = 0.04, longer control
       intervals and episodes, ``info["is_success"]``; see docs/ENVIRONMENTS.md.
+    - v2: the v1 configuration starting from a random held shape, with per-episode damping
+      and stiffness, observing the last interval's shares and mode phases
+      (:mod:`drop_env.envs.v2`); see docs/ENVIRONMENTS.md.
 """
 
 
@@ -61,8 +64,22 @@ class DropPolygonV1VectorEnv(DropPolygonVectorEnv):
     defaults = v1.POLYGON
 
 
+class DropPolygonV2Env(DropPolygonEnv):
+    defaults = v2.POLYGON
+
+
+class DropPolygonV2VectorEnv(DropPolygonVectorEnv):
+    defaults = v2.POLYGON
+
+
 _V1 = _docs.v1_section(v1.MAX_EPISODE_STEPS["polygon"], v1.EPISODE_TIME["polygon"])
+_V2 = _docs.v2_section(v2.MAX_EPISODE_STEPS["polygon"], v2.EPISODE_TIME["polygon"], (
+    f"``start=\"random\"`` (a held shape, any of {v2.HELD_LOBES}), ``b_range={v2.B_RANGE}`` and "
+    f"``stiffness_range={v2.STIFFNESS_RANGE}``: building the target from another shape without knowing "
+    "the damping or the stiffness."))
 DropPolygonEnv.__doc__ = _DOC
 DropPolygonVectorEnv.__doc__ = _DOC + DropVectorEnv.__doc__
 DropPolygonV1Env.__doc__ = _DOC + _V1
 DropPolygonV1VectorEnv.__doc__ = _DOC + _V1 + DropVectorEnv.__doc__
+DropPolygonV2Env.__doc__ = _DOC + _V1 + _V2
+DropPolygonV2VectorEnv.__doc__ = _DOC + _V1 + _V2 + DropVectorEnv.__doc__

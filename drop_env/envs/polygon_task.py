@@ -5,9 +5,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..observables import polygon_modes, radii
+from ..observables import radii
 from ..network.network import Network
 from .checks import integer, real, ring_index, success_threshold
+from .interval import polygon_interval
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,8 @@ class PolygonTask:
         if self.target_lobes > n_lobes:
             raise ValueError(f"target_lobes={self.target_lobes} exceeds {n_lobes}, the most lobes ring {ring} "
                              f"({network.layers[ring]} masses) can show")
-        return _PolygonRun(self, network, ring, radii(equilibrium)[network.layer_slices[ring]])
+        return _PolygonRun(self, network, ring, radii(equilibrium)[network.layer_slices[ring]],
+                           observes_interval(config))
 
 
 def ring_lobes(network: Network, layer: int) -> tuple[int, int]:
@@ -56,6 +58,11 @@ def ring_lobes(network: Network, layer: int) -> tuple[int, int]:
     return ring, network.layers[ring] // 2
 
 
+def observes_interval(config) -> bool:
+    """Whether the observation carries the last interval's measures (``obs_mode="interval"``)."""
+    return config is not None and config.obs_mode == "interval"
+
+
 def success(score: np.ndarray, threshold: float, alive: np.ndarray | None) -> np.ndarray:
     """Members whose task score reached ``threshold`` (a blown-up member never has)."""
     ok = score >= threshold
@@ -63,24 +70,57 @@ def success(score: np.ndarray, threshold: float, alive: np.ndarray | None) -> np
 
 
 class _PolygonRun:
-    """The task bound to a network: evaluates a control interval for all B members."""
+    """The task bound to a network: evaluates a control interval for all B members.
+
+    With ``interval`` (``obs_mode="interval"``) it keeps what the last interval measured
+    for the observation: every lobe count's share, then the in-phase and the quadrature
+    parts of every lobe count's power against the forcing (:mod:`.interval`), 3K
+    entries, zero after a reset."""
 
     score_name = "polygon_share"
 
-    def __init__(self, task: PolygonTask, network: Network, ring: int, reference: np.ndarray):
+    def __init__(self, task: PolygonTask, network: Network, ring: int, reference: np.ndarray,
+                 interval: bool = False):
         self.task, self.network, self.ring, self.reference = task, network, ring, reference
+        self.observes_interval = interval
+        self.n_lobes = network.layers[ring] // 2
+        self.measured = None
+
+    @property
+    def interval_size(self) -> int:
+        return 3 * self.n_lobes
+
+    def interval_features(self, index) -> np.ndarray:
+        return self.measured[index]
 
     def reset(self, batch: int, index: np.ndarray, state, rngs=None) -> None:
-        """Nothing is carried over between intervals."""
+        """Nothing is carried over between intervals but the measures the observation shows."""
+        if self.observes_interval:
+            if self.measured is None or len(self.measured) != batch:
+                self.measured = np.zeros((batch, self.interval_size))
+            self.measured[index] = 0.0
+
+    def measure(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> dict:
+        """The interval's polygon reading (:func:`.interval.polygon_interval`), with the
+        phase parts when the observation shows them."""
+        return polygon_interval(samples, phases, self.network, self.ring, self.reference, self.task.deform_floor,
+                                periods if self.observes_interval else None)
+
+    def keep(self, reading: dict, alive: np.ndarray | None) -> None:
+        """Keep the reading the observation shows (a stopped member's is zero)."""
+        if self.observes_interval:
+            B = len(reading["shares"])
+            kept = np.concatenate([reading["shares"], reading["phase_parts"].reshape(B, -1)], axis=1)
+            self.measured = kept if alive is None else np.where(alive[:, None], kept, 0.0)
 
     def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
                  alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
         """Share of lobe n in the deformation power of the T samples (B, T, N, 2) of the
         last interval: Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
-        amp = polygon_modes(samples, self.network, self.ring, reference=self.reference).amplitude
-        power = np.sum(amp**2, axis=1)  # (B, K): over the interval's samples
+        reading = self.measure(samples, phases, periods)
+        self.keep(reading, alive)
+        power, shares = reading["power"], reading["shares"]
         T = samples.shape[1]
-        shares = power / (power.sum(axis=-1, keepdims=True) + T * self.task.deform_floor**2)
         info = {
             "dominant_lobes": np.argmax(power, axis=-1) + 1,
             "lobe_shares": shares,

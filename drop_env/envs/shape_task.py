@@ -29,6 +29,11 @@ from .v1 import REACHABLE_LOBES
 # Holds are counted in int64 steps, as an episode's steps are: a longer one cannot be drawn.
 MAX_HOLD_STEPS = np.iinfo(np.int64).max - 1
 
+# How a transition's reward follows from its goals (both share vectors over ``goals``):
+# "dot" Σ achieved · desired (v1), "overlap" Σ min(achieved, desired) (v2). Both are the
+# target's share for a one-hot desired goal; see compute_reward.
+GOAL_REWARDS = ("dot", "overlap")
+
 
 def _goals(value) -> tuple[int, ...]:
     try:
@@ -52,6 +57,9 @@ class ShapeTask:
             rounded to whole control intervals (at least one).
         layer, deform_floor: as :class:`PolygonTask`.
         success_threshold: ``info["is_success"]`` is ``target_share >= success_threshold``.
+        goal_reward: how :func:`compute_reward` scores a desired goal, one of
+            :data:`GOAL_REWARDS`: ``"dot"`` (v1) or ``"overlap"`` (v2, a reward defined on
+            every share vector, so that HER's relabelled goals are goals of the env's own kind).
     """
 
     goals: tuple[int, ...] = (4, 5, 8, 9, 10)
@@ -59,6 +67,7 @@ class ShapeTask:
     layer: int = -1
     deform_floor: float = 0.01
     success_threshold: float = 0.5
+    goal_reward: str = "dot"
 
     default_sample_every = 50
 
@@ -84,6 +93,9 @@ class ShapeTask:
         if threshold is None:
             raise ValueError("success_threshold=None: the shape task always reports is_success; give e.g. 0.5")
         put("success_threshold", threshold)
+        if self.goal_reward not in GOAL_REWARDS:
+            raise ValueError(f"goal_reward={self.goal_reward!r} is not one of {GOAL_REWARDS}; use 'overlap' "
+                             "(Σ min(achieved, desired)) or 'dot' (Σ achieved · desired, v1)")
 
     def bind(self, network: Network, equilibrium: np.ndarray, config) -> "_ShapeRun":
         ring, n_lobes = ring_lobes(network, self.layer)
@@ -115,6 +127,13 @@ class _ShapeRun:
         self.target = self.steps_left = self.switched = self.achieved = self.schedules = None
 
     # -- the goal-conditioned observation ------------------------------------------
+    @property
+    def interval_size(self) -> int:
+        return self.polygon.interval_size
+
+    def interval_features(self, index) -> np.ndarray:
+        return self.polygon.interval_features(index)
+
     def observation_space(self, features: spaces.Box) -> spaces.Dict:
         n = len(self.goals)
         return spaces.Dict({
@@ -150,6 +169,7 @@ class _ShapeRun:
             self.steps_left[i] = self._hold(self.schedules[i])
         self.switched[index] = False
         self.achieved[index] = 0.0
+        self.polygon.reset(batch, index, state, rngs)
 
     def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
                  alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
@@ -207,10 +227,7 @@ def _goal(name: str, value) -> np.ndarray:
     return goal
 
 
-def compute_reward(achieved_goal, desired_goal, info, n_goals: int | None = None) -> np.ndarray | float:
-    """The reward of a transition from its goals: Σ achieved · desired (the target's share
-    for a one-hot desired goal) + ``info["reward_control"]`` + ``info["reward_instability"]``.
-    Batched over leading axes; for the env's own goals it equals the env's reward bitwise."""
+def _goals_pair(achieved_goal, desired_goal, n_goals: int | None) -> tuple[np.ndarray, np.ndarray]:
     achieved, desired = _goal("achieved_goal", achieved_goal), _goal("desired_goal", desired_goal)
     for name, goal in (("achieved_goal", achieved), ("desired_goal", desired)):
         if n_goals is not None and goal.shape[-1] != n_goals:
@@ -218,7 +235,50 @@ def compute_reward(achieved_goal, desired_goal, info, n_goals: int | None = None
     if achieved.shape[-1] != desired.shape[-1]:
         raise ValueError(f"achieved_goal has shape {achieved.shape}, desired_goal {desired.shape}; "
                          "their last axes must be the goals' lobe counts")
-    task = np.sum(achieved * desired, axis=-1)
+    return achieved, desired
+
+
+def compute_reward(achieved_goal, desired_goal, info, n_goals: int | None = None,
+                   goal_reward: str = "dot") -> np.ndarray | float:
+    """The reward of a transition from its goals: Σ achieved · desired (``"dot"``) or
+    Σ min(achieved, desired) (``"overlap"``), either the target's share for a one-hot
+    desired goal, + ``info["reward_control"]`` + ``info["reward_instability"]``.
+    Batched over leading axes; for the env's own goals it equals the env's reward bitwise."""
+    achieved, desired = _goals_pair(achieved_goal, desired_goal, n_goals)
+    if goal_reward == "overlap":
+        task = np.sum(np.minimum(achieved, desired), axis=-1)
+    else:
+        task = np.sum(achieved * desired, axis=-1)
     # the same operations, in the same order, as the core: score - control - penalty
     out = task + _info_term(info, "reward_control", task.shape) + _info_term(info, "reward_instability", task.shape)
     return float(out) if out.ndim == 0 else out
+
+
+def _ended_by_the_model(info, shape) -> np.ndarray:
+    """Whether each transition's info says the kernel stopped the member (a non-empty
+    ``info["instability"]``), from one info dict or a sequence of them (None or a missing
+    key: it did not)."""
+    if isinstance(info, dict):
+        value = np.asarray(info.get("instability", ""), dtype=object)
+    else:
+        value = np.array([d.get("instability", "") for d in np.asarray(info, dtype=object).ravel()], dtype=object)
+    ended = np.array([bool(v) for v in value.ravel()], dtype=bool).reshape(value.shape)
+    return np.broadcast_to(ended, shape)
+
+
+def compute_terminated(achieved_goal, desired_goal, info, n_goals: int | None = None) -> np.ndarray | bool:
+    """Whether a transition ended its episode, for any goals: only the model ends one (a
+    blow-up or a fold, ``info["instability"]`` not empty); reaching a goal does not, the
+    drop must be held there. Batched as :func:`compute_reward`."""
+    achieved, _ = _goals_pair(achieved_goal, desired_goal, n_goals)
+    out = _ended_by_the_model(info, achieved.shape[:-1])
+    return bool(out) if out.ndim == 0 else out.copy()
+
+
+def compute_truncated(achieved_goal, desired_goal, info, n_goals: int | None = None) -> np.ndarray | bool:
+    """Whether a transition was cut short, for any goals: never by the goals (the time
+    limit, Gymnasium's TimeLimit or the vector env's count, is the only truncation).
+    Batched as :func:`compute_reward`."""
+    achieved, _ = _goals_pair(achieved_goal, desired_goal, n_goals)
+    out = np.zeros(achieved.shape[:-1], bool)
+    return bool(out) if out.ndim == 0 else out

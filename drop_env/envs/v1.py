@@ -23,7 +23,7 @@ CONTROL_INTERVAL = 4.0  # 100 substeps of dt
 
 # The control cost keeps the best reward off the box's edge (the 8-lobe share and the
 # ratio-2 score still rise towards a′ = 6); folding, part of this box, ends an episode.
-_COMMON = dict(
+COMMON = dict(
     integrator="rk4", dt=DT, control_interval=CONTROL_INTERVAL, a_range=A_RANGE, f_range=F_RANGE,
     control_cost=0.1, instability_penalty=10.0, stability=Stability(detect_folding=True),
 )
@@ -34,9 +34,9 @@ _COMMON = dict(
 # the other shapes and the highest held share, but a constant takes a large part of the
 # episode to build it up (docs/ENVIRONMENTS.md, the achievability table). Ratio 2 is the
 # parametric (period-doubled) response; ratio 1 is the forcing's own period.
-POLYGON = dict(_COMMON, sample_every=2, target_lobes=4, success_threshold=0.5)
-LOCKING = dict(_COMMON, sample_every=1, target_ratio=2, success_threshold=0.5)
-SHAPE = dict(_COMMON, sample_every=2, goals=REACHABLE_LOBES, hold_range=(800.0, 1200.0), success_threshold=0.5)
+POLYGON = dict(COMMON, sample_every=2, target_lobes=4, success_threshold=0.5)
+LOCKING = dict(COMMON, sample_every=1, target_ratio=2, success_threshold=0.5)
+SHAPE = dict(COMMON, sample_every=2, goals=REACHABLE_LOBES, hold_range=(800.0, 1200.0), success_threshold=0.5)
 
 # Polygons build over hundreds of time units; a shape episode holds two or three targets.
 EPISODE_TIME = {"polygon": 600.0, "locking": 600.0, "shape": 3000.0}
