@@ -275,10 +275,15 @@ class DropVectorEnv(VectorEnv):
             self.core.seed(index, [seeds[i] for i in index])
         self.core.reset(index, start)
         self._ended[index] = False
-        info = {}
-        if self.core.config.held_shapes:  # the held shape each member reset here started from (0: none)
-            info = {"start_lobes": np.where(mask, self.core.start_lobes, 0), "_start_lobes": mask.copy()}
-        return self.core.observe(), info
+        return self.core.observe(), self._reset_info(mask)
+
+    def _reset_info(self, mask: np.ndarray) -> dict:
+        """The reset info of the members ``mask`` (Gymnasium's vector envs put an
+        autoreset member's reset info in its step info): the held shape each started
+        from (0: none), in envs that have held shapes."""
+        if not self.core.config.held_shapes or not mask.any():
+            return {}
+        return {"start_lobes": np.where(mask, self.core.start_lobes, 0), "_start_lobes": mask.copy()}
 
     def step(self, actions):
         pending = np.nonzero(self._ended)[0]
@@ -294,6 +299,7 @@ class DropVectorEnv(VectorEnv):
         done = terminated | truncated
         has_info = np.ones(self.num_envs, bool)
         extra = {}
+        reset = np.zeros(self.num_envs, bool)
         if self.autoreset_mode is AutoresetMode.NEXT_STEP and len(pending):
             # this step's interval of those members is discarded: they start afresh
             self.core.reset(pending)
@@ -301,6 +307,7 @@ class DropVectorEnv(VectorEnv):
             reward[pending] = 0.0
             terminated[pending] = truncated[pending] = done[pending] = False
             has_info[pending] = False
+            reset[pending] = True
         elif self.autoreset_mode is AutoresetMode.SAME_STEP and done.any():
             index = np.nonzero(done)[0]
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -311,8 +318,9 @@ class DropVectorEnv(VectorEnv):
             self.core.reset(index)
             obs_put(obs, index, self.core.observe(index))
             has_info[index] = False
+            reset[index] = True
         self._ended = done.copy()
-        return obs, reward, terminated, truncated, {**_masked(info, has_info), **extra}
+        return obs, reward, terminated, truncated, {**_masked(info, has_info), **extra, **self._reset_info(reset)}
 
     def render(self):
         if self.render_mode is None:

@@ -23,7 +23,7 @@ when the drop turns (the coefficient's angle is the orientation of the polygon) 
 has no sign to flip between the two equivalent states of a period-doubled response. A
 mode that responds at f′ itself around a standing deformation (ratio 1) shows its phase
 in the power too (P ≈ D² + 2 D a cos(φ + χ)). The fit needs the forcing phase to turn:
-an interval shorter than half a forcing period gets zeros.
+an interval over which it turns by less than half a cycle gets zeros.
 """
 from __future__ import annotations
 
@@ -31,20 +31,21 @@ import numpy as np
 
 from ..observables import polygon_modes
 
-MIN_PERIODS = 0.5  # forcing periods an interval must span for the phase fit
+MIN_TURN = np.pi  # how far the forcing phase must turn over an interval for the phase fit
 
 
-def mode_phase_parts(power: np.ndarray, phases: np.ndarray, periods: np.ndarray, floor: float) -> np.ndarray:
+def mode_phase_parts(power: np.ndarray, phases: np.ndarray, floor: float) -> np.ndarray:
     """In-phase and quadrature parts (B, 2, K) of the lobe powers ``power`` (B, T, K)
     against sin φ and cos φ of the samples' forcing phases ``phases`` (B, T), normalised
-    by the mean power plus ``floor``²; zero where the interval spans fewer than
-    MIN_PERIODS forcing periods (``periods``, (B,))."""
+    by the mean power plus ``floor``²; zero where the phase turned by less than half a
+    cycle over the samples (a short interval, or a member frozen by a blow-up)."""
     B, T, K = power.shape
+    turned = np.sum(np.mod(np.diff(phases, axis=1), 2 * np.pi), axis=1)
+    turns = turned >= MIN_TURN
     basis = np.stack([np.ones_like(phases), np.sin(phases), np.cos(phases)], axis=-1)  # (B, T, 3)
     gram = np.einsum("bti,btj->bij", basis, basis)
-    turns = np.asarray(periods) >= MIN_PERIODS
-    # A member whose phase does not turn has a singular Gram matrix: it gets the identity
-    # (and zeros below), so the batched solve stays finite.
+    # A member whose phase does not turn has a (nearly) singular Gram matrix: it gets the
+    # identity (and zeros below), so the batched solve stays finite.
     gram[~turns] = np.eye(3)
     coef = np.linalg.solve(gram, np.einsum("bti,btk->bik", basis, power))  # (B, 3, K)
     parts = coef[:, 1:] / (power.mean(axis=1)[:, None, :] + floor**2)
@@ -52,18 +53,18 @@ def mode_phase_parts(power: np.ndarray, phases: np.ndarray, periods: np.ndarray,
     return parts
 
 
-def polygon_interval(samples: np.ndarray, phases: np.ndarray, network, ring: int, reference: np.ndarray,
-                     deform_floor: float, periods: np.ndarray | None = None) -> dict:
+def polygon_interval(samples: np.ndarray, phases: np.ndarray | None, network, ring: int, reference: np.ndarray,
+                     deform_floor: float, with_phases: bool = False) -> dict:
     """The polygon reading of an interval's samples (B, T, N, 2) on ring ``ring`` about
     the ``reference`` radii: ``power`` (B, K), Σ_t A_k(t)² per lobe count k; ``shares``
-    (B, K), power / (Σ_k power + T · deform_floor²); and, with ``periods`` (forcing
-    periods the interval spanned, (B,)), ``phase_parts`` (B, 2, K) of
-    :func:`mode_phase_parts`."""
+    (B, K), power / (Σ_k power + T · deform_floor²); and, ``with_phases``,
+    ``phase_parts`` (B, 2, K) of :func:`mode_phase_parts` against the samples'
+    forcing phases (B, T)."""
     amp = polygon_modes(samples, network, ring, reference=reference).amplitude
     power_t = amp**2
     power = np.sum(power_t, axis=1)  # (B, K): over the interval's samples
     T = samples.shape[1]
     out = {"power": power, "shares": power / (power.sum(axis=-1, keepdims=True) + T * deform_floor**2)}
-    if periods is not None:
-        out["phase_parts"] = mode_phase_parts(power_t, phases, periods, deform_floor)
+    if with_phases:
+        out["phase_parts"] = mode_phase_parts(power_t, phases, deform_floor)
     return out

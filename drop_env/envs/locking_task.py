@@ -127,14 +127,14 @@ class _LockingRun:
     def interval_features(self, index) -> np.ndarray:
         return self.measured[index]
 
-    def measure(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> dict:
+    def measure(self, samples: np.ndarray, phases: np.ndarray) -> dict:
         """What the locking reading takes from the interval's records: the ring's radii
         ``x`` (B, T, n) and, when the observation shows them, the phase parts of its lobe
         powers (:func:`.interval.polygon_interval`)."""
         out = {"x": radii(samples[:, :, self.ring])}
         if self.observes_interval:
             out["phase_parts"] = polygon_interval(samples, phases, self.network, self.ring_number, self.reference,
-                                                  self.task.response_floor, periods)["phase_parts"]
+                                                  self.task.response_floor, True)["phase_parts"]
         return out
 
     def reset(self, batch: int, index: np.ndarray, state, rngs=None) -> None:
@@ -154,7 +154,7 @@ class _LockingRun:
         """Score the interval's samples (B, T, N, 2) and phases (B, T); ``periods`` (B,)
         is how many forcing periods the interval lasted (f′ times its length)."""
         t = self.task
-        reading = self.measure(samples, phases, periods)
+        reading = self.measure(samples, phases)
         x = reading["x"]  # (B, T, n)
         self.buffer.push(phases, x)
         X, valid = self.buffer.chronological()

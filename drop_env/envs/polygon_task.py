@@ -100,11 +100,11 @@ class _PolygonRun:
                 self.measured = np.zeros((batch, self.interval_size))
             self.measured[index] = 0.0
 
-    def measure(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray) -> dict:
+    def measure(self, samples: np.ndarray, phases: np.ndarray) -> dict:
         """The interval's polygon reading (:func:`.interval.polygon_interval`), with the
         phase parts when the observation shows them."""
         return polygon_interval(samples, phases, self.network, self.ring, self.reference, self.task.deform_floor,
-                                periods if self.observes_interval else None)
+                                self.observes_interval)
 
     def keep(self, reading: dict, alive: np.ndarray | None) -> None:
         """Keep the reading the observation shows (a stopped member's is zero)."""
@@ -117,7 +117,7 @@ class _PolygonRun:
                  alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
         """Share of lobe n in the deformation power of the T samples (B, T, N, 2) of the
         last interval: Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
-        reading = self.measure(samples, phases, periods)
+        reading = self.measure(samples, phases)
         self.keep(reading, alive)
         power, shares = reading["power"], reading["shares"]
         T = samples.shape[1]

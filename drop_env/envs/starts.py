@@ -15,7 +15,9 @@ The held states form a pool, built once per scene by one batched kernel run
 displaced by its own draw), ``settle`` time units to settle, a ``window`` over which the
 shape's share must reach ``hold`` (members that do not settle are dropped; a shape none
 of whose members settles is refused with a ValueError naming it), then ``snapshots``
-states ``spacing`` time units apart, each with its forcing phase. A reset draws a
+states ``spacing`` time units apart, each with its forcing phase (the runs start at
+phases spread around the forcing's cycle, so the states are at spread phases of the
+forcing and of the response). A reset draws a
 state of the pool from the member's RNG, so ``reset(seed)`` reproduces it. The pool is
 cached on disk (:func:`drop_env.analysis.chunks.run_chunks`: checksummed, written
 atomically, recomputed when damaged) under a key of the scene, the constants and the
@@ -43,6 +45,9 @@ PLAIN = ("relaxed", "lattice")  # the scene's starts: the network at rest
 CACHE_ENV = "DROP_ENV_CACHE"
 DEFORM_FLOOR = 0.01  # the polygon reward's floor: the window's share is the reward's
 WINDOW_SEGMENT = 100  # window samples per kernel call
+# Part of every pool's cache key: raise it when pool_run changes what it computes, so that
+# no pool of the old algorithm is read back.
+POOL_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -56,7 +61,8 @@ class HeldProtocol:
             must reach ``hold`` (read every ``sample`` time units).
         sample: spacing of the samples the window's share is read from.
         hold: the share a settled member holds over the window.
-        seeds: relaxed starts per shape (perturbation seeds 0 .. seeds−1).
+        seeds: relaxed starts per shape (perturbation seeds 0 .. seeds−1, run i from the
+            forcing phase 2π i / seeds).
         snapshots: states kept per settled member, after the window, ``spacing`` apart:
             0.52 time units is 0.31–0.49 forcing periods at the held constants, so the
             snapshots fall at spread phases of the forcing and of the response.
@@ -195,11 +201,15 @@ def pool_run(scene, constants, protocol: HeldProtocol, perturbation: float, back
     eq = np.array(free_run.start_positions)
     ring = len(net.layers) - 1
     reference = radii(eq)[net.layer_slices[ring]]
-    # run i of shape c starts as a reset with seed i does: the same draw for every shape
+    # run i of every shape starts displaced as a reset with seed i is, at the forcing phase
+    # 2π i / seeds: the runs' snapshots, taken at the same times, are at phases spread
+    # evenly around the forcing's cycle (a settled shape is the same attractor from any
+    # start phase)
     starts = [free_run.initial_state(1, perturbation=perturbation, rng=np.random.default_rng(i), positions=eq)
               for i in range(protocol.seeds)]
     pos = np.concatenate([s.positions for s in starts] * len(constants))
-    state = free_run.initial_state(len(a), positions=pos)
+    phase = np.tile(2 * np.pi * np.arange(protocol.seeds) / protocol.seeds, len(constants))
+    state = free_run.initial_state(len(a), positions=pos, phase=phase)
     state = free_run.advance(state, steps["settle"], a, f).state
     # the window in segments of at most WINDOW_SEGMENT samples, which bounds the records' memory
     power, left = 0.0, steps["window"]
@@ -222,6 +232,9 @@ def pool_run(scene, constants, protocol: HeldProtocol, perturbation: float, back
         "lobes": np.repeat(run_lobes[keep], protocol.snapshots),
         "run_lobes": run_lobes, "run_share": share,
     }
+
+
+_POOLS: dict = {}  # (folder, key) -> HeldPool: an env made again in this process reads no file
 
 
 @dataclass(frozen=True, eq=False)
@@ -251,9 +264,11 @@ def build_pool(scene, constants, protocol: HeldProtocol, perturbation: float, ba
     a ValueError naming it, its constant and its best share."""
     from ..analysis.chunks import Chunk, chunk_key, run_chunks
 
-    key = "held-" + chunk_key("held-pool", _scene_text(scene), [list(c) for c in constants], asdict(protocol),
+    key = "held-" + chunk_key("held-pool", POOL_VERSION, _scene_text(scene), [list(c) for c in constants], asdict(protocol),
                               perturbation)
     folder = cache_folder(cache_dir) / "held"
+    if (folder, key) in _POOLS:
+        return _POOLS[folder, key]
     cached = (folder / f"{key}.npz").exists()
     if not cached:
         print(f"drop_env: building the held starts of {len(constants)} shapes x {protocol.seeds} runs "
@@ -268,4 +283,7 @@ def build_pool(scene, constants, protocol: HeldProtocol, perturbation: float, ba
                              f"{protocol.seeds} runs of this scene (best share {best:.3g} < hold={protocol.hold:g} "
                              f"after {protocol.settle:g} time units); give held_constants a constant that holds "
                              f"it, or leave {n} out")
-    return HeldPool(out["positions"], out["velocities"], out["phase"], out["lobes"])
+    for name in ("positions", "velocities", "phase", "lobes"):
+        out[name].setflags(write=False)  # shared by every env of this process
+    pool = _POOLS[folder, key] = HeldPool(out["positions"], out["velocities"], out["phase"], out["lobes"])
+    return pool
