@@ -386,3 +386,55 @@ def test_pickled_and_copied_v2_envs_continue_identically(env_id):
         runs.append([(flat(o), r) for o, r, *_ in (e.step(u) for u in
                      np.random.default_rng(0).uniform(-1, 1, (4, 2)).astype(np.float32))])
     assert runs[0] == runs[1] == runs[2]
+
+
+def test_references_command_writes_only_to_out(tmp_path, held_cache, capsys):
+    """A tiny run of every stage: its last line is JSON, references.json holds every
+    figure, the paired difference is the mean of the per-seed ones, and nothing is
+    written outside --out (its cache holds one chunk per start of the map)."""
+    import json
+
+    from drop_env.envs import references
+
+    out = tmp_path / "out"
+    references.main(["--id", "drop_env/DropShape-v2", "--id", "drop_env/DropLocking-v2", "--grid", "2", "2",
+                     "--seeds", "2", "--map-seeds", "1", "--steps", "3", "--out", str(out),
+                     "--pool-cache", str(held_cache), "--json"])
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert sorted(p.name for p in out.iterdir()) == ["cache", "references.json"]
+    stored = json.loads((out / "references.json").read_text())
+    assert stored == printed
+    shape = stored["drop_env/DropShape-v2"]
+    diff = np.subtract(shape["start_aware"]["per_seed"], shape["per_target"]["per_seed"])
+    assert shape["start_aware_minus_per_target"]["mean"] == pytest.approx(diff.mean(), abs=1e-3)
+    lo, hi = shape["start_aware_minus_per_target"]["interval"]
+    assert lo <= shape["start_aware_minus_per_target"]["mean"] <= hi
+    assert set(stored["transition_map"]["reached"]) == set(references.STARTS)
+    assert len(list((out / "cache").glob("transition-*.npz"))) == len(references.STARTS)
+    assert stored["drop_env/DropLocking-v2"]["default_target"] == 2
+
+
+def test_bootstrap_interval_of_a_mean():
+    from drop_env.envs.references import bootstrap_mean
+
+    rng = np.random.default_rng(0)
+    assert bootstrap_mean([2.0] * 8, rng) == [2.0, 2.0]
+    lo, hi = bootstrap_mean(np.arange(32.0), rng)
+    assert lo < 15.5 < hi and hi - lo < 10  # the mean's spread is about sd / sqrt(n) = 1.6
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--id", "drop_env/DropShape-v1"], "unknown id(s) ['drop_env/DropShape-v1']"),
+    (["--seeds", "0"], "--seeds=0 must be >= 1"),
+    (["--grid", "1", "5"], "--grid 1 5 needs at least 2 points each way"),
+])
+def test_references_refuses_bad_arguments_in_one_line(args, message, capsys):
+    from drop_env.envs import references
+
+    with pytest.raises(SystemExit) as exit_:
+        references.main(args)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"references: {message}" + ("; use some of ['drop_env/DropPolygon-v2', 'drop_env/DropLocking-v2', "
+                                                "'drop_env/DropShape-v2']" if "unknown" in message else "")

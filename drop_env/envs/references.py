@@ -166,7 +166,7 @@ def episodes(env_id: str, policy, seeds, steps: int, kwargs: dict, key: str | No
     n = len(seeds)
     running, blew_up = np.ones(n, bool), np.zeros(n, bool)
     returns, other = np.zeros(n), np.zeros(n)
-    quarter = steps - steps // 4
+    quarter = steps - max(1, steps // 4)  # the last quarter: at least the last step
     total = last = None
     for t in range(steps):
         obs, reward, terminated, _, info = env.step(policy.act(obs, info))
