@@ -331,10 +331,12 @@ def test_impulses_are_seeded_and_disturb():
 
 
 def test_an_impulse_that_blows_the_network_up_ends_the_episode_with_its_reason():
-    """Kicks of sizes up to 1e200: each ends its episode at that step (terminated, the
+    """Kicks of sizes up to 1e308: each ends its episode at that step (terminated, the
     penalty), ``info["instability"]`` names the reason and the impulse, and the
-    observation is finite (the member is frozen before the kick)."""
-    for size, reason in [(5.0, "after an impulse of size 5"), (1e200, "after an impulse of size 1e+200")]:
+    observation, the info and the state are finite."""
+    for size, reason in [(5.0, "after an impulse of size 5"), (1e200, "after an impulse of size 1e+200"),
+                         (1e308, "non-finite state (NaN or inf in positions or velocities) at substep 0 after an "
+                                 "impulse of size 1e+308")]:
         env = gym.make("drop_env/DropLocking-v2", impulse_rate=1e3, impulse_size=(size, size))
         env.reset(seed=0)
         obs, r, terminated, truncated, info = env.step(action(1.0, 0.8))
@@ -342,6 +344,7 @@ def test_an_impulse_that_blows_the_network_up_ends_the_episode_with_its_reason()
         assert info["instability"].endswith(reason), info["instability"]
         assert r == -10.0 + info["reward_control"]
         assert np.all(np.isfinite(obs))
+        assert all(np.all(np.isfinite(v)) for v in info.values() if isinstance(v, (float, np.ndarray)))
         state = env.unwrapped.core.state
         assert np.all(np.isfinite(state.positions)) and np.all(np.isfinite(state.velocities))
 

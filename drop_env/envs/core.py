@@ -20,7 +20,7 @@ from ..physics.state import State
 from .checks import integer
 from .config import EnvConfig
 from .dynamics import Dynamics
-from .starts import HELD, RANDOM, RELAXED, HeldPool, build_pool, parse_start
+from .starts import RANDOM, RELAXED, HeldPool, build_pool, parse_start
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)
 
@@ -189,17 +189,8 @@ class DropCore:
         a, f = self.map_actions(actions)
         was_alive = self.state.alive
         dyn = self.dynamics
-        kicked = np.zeros(0, np.int64)
-        if dyn.kicks:
-            start_step = self.state.step.copy()
-            kicked, before = dyn.kick(self.state, self.elapsed + 1)
+        kicked = dyn.kick(self.state, self.elapsed + 1) if dyn.kicks else np.zeros(0, np.int64)
         roll = self.kernel.advance(self.state, self.config.n_substeps, a, f, **dyn.advance_kwargs())
-        if len(kicked):
-            # A kick the network could not take from its first substep leaves it frozen at
-            # the kicked state, which may not be finite: it goes back to its state before.
-            st = roll.state
-            bad = ~st.alive[kicked] & (st.fail_step[kicked] == start_step[kicked])
-            st.velocities[kicked[bad]] = before[bad]
         self.state, self.a, self.f = roll.state, a, f
         self.elapsed += 1
         periods = f * self.config.n_substeps * self.config.dt

@@ -20,7 +20,8 @@ Both are off unless asked for (v0 and v1 have neither):
   take (it folds, a spring collapses, the energy grows past the stability bound, or the
   velocities overflow) ends the episode as any blow-up does, the reason in
   ``info["instability"]`` followed by ``after an impulse of size s``, and the member is
-  frozen at its state before the kick: never NaN.
+  frozen at its last finite state (a kick that would make the velocities overflow is
+  not applied: the member stops before it, its state non-finite): never NaN.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ import numpy as np
 
 from ..physics.energy import kinetic_energy, potential_energy
 from ..physics.forces import forcing_directions
+from ..physics.stability import NONFINITE
 from .checks import real
 
 
@@ -114,15 +116,15 @@ class Dynamics:
             state.energy_ref[index] = (kinetic_energy(v)
                                        + self.stiffness[index] * potential_energy(x, net.edges, net.rest_lengths))
 
-    def kick(self, state, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def kick(self, state, step: np.ndarray) -> np.ndarray:
         """Apply the impulses due at ``step`` (each member's step number, 1 for its first)
-        to the running members of ``state`` (in place); returns the members kicked and
-        their velocities before the kick."""
+        to the running members of ``state`` (in place); returns the members kicked. A
+        kick whose velocities are not finite is not applied: the member is stopped there
+        (non-finite state), at its state before it."""
         self.kicked[:] = 0.0
         due = np.flatnonzero((self.next_kick == step) & state.alive)
-        before = state.velocities[due].copy()
         if len(due) == 0:
-            return due, before
+            return due
         c = forcing_directions(state.positions[due])  # (b, N, 2)
         n_free = int(self.free.sum())
         for row, i in enumerate(due):
@@ -131,7 +133,11 @@ class Dynamics:
             xi = rng.normal(size=n_free)
             xi *= 1.0 / math.sqrt(max(np.mean(xi * xi), 1e-300))
             with np.errstate(over="ignore", invalid="ignore"):
-                state.velocities[i, self.free] += (size * xi)[:, None] * c[row, self.free]
+                kicked = state.velocities[i, self.free] + (size * xi)[:, None] * c[row, self.free]
+            if np.all(np.isfinite(kicked)):
+                state.velocities[i, self.free] = kicked
+            else:
+                state.status[i], state.fail_step[i] = NONFINITE, state.step[i]
             self.kicked[i] = size
             self.next_kick[i] = step[i] + self._gap(rng)
-        return due, before
+        return due
