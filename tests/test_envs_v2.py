@@ -394,7 +394,8 @@ def test_pickled_and_copied_v2_envs_continue_identically(env_id):
 def test_references_command_writes_only_to_out(tmp_path, held_cache, capsys):
     """A tiny run of every stage: its last line is JSON, references.json holds every
     figure, the paired difference is the mean of the per-seed ones, and nothing is
-    written outside --out (its cache holds one chunk per start of the map)."""
+    written outside --out (its cache holds two chunks per start of the map: the grid's
+    and the holding constants')."""
     import json
 
     from drop_env.envs import references
@@ -414,7 +415,8 @@ def test_references_command_writes_only_to_out(tmp_path, held_cache, capsys):
     lo, hi = shape["start_aware_minus_per_target"]["interval"]
     assert lo <= shape["start_aware_minus_per_target"]["mean"] <= hi
     assert set(stored["transition_map"]["reached"]) == set(references.STARTS)
-    assert len(list((out / "cache").glob("transition-*.npz"))) == len(references.STARTS)
+    assert len(list((out / "cache").glob("transition-held-*.npz"))) == len(references.STARTS)
+    assert len(list((out / "cache").glob("transition-*.npz"))) == 2 * len(references.STARTS)
     assert stored["drop_env/DropLocking-v2"]["default_target"] == 2
 
 

@@ -1,7 +1,7 @@
 """References for the v2 ids: what constant forcing and its oracles earn, over seeds.
 
     python -m drop_env.envs.references [--id ID ...] [--seeds 16] [--map-seeds 2]
-                                       [--grid 25 19] [--out DIR] [--json]
+                                       [--oracle-seeds N] [--grid 25 19] [--out DIR] [--json]
 
 A learner on a v2 id is read against these (docs/ENVIRONMENTS.md, v2):
 
@@ -9,7 +9,7 @@ A learner on a v2 id is read against these (docs/ENVIRONMENTS.md, v2):
   (the relaxed drop and each held shape, :mod:`drop_env.envs.starts`) every cell of a
   grid over the action box is held constant for an episode of DropPolygon-v2 with the
   nominal damping and stiffness (one vector env per start and seed, every lobe count's
-  share read at once). A (start, target) pair is *reached* when some cell holds the
+  share read at once), and so is each holding constant (v2.HELD_CONSTANTS). A (start, target) pair is *reached* when some cell holds the
   target's share >= 0.5 over the episode's last quarter; the start-aware constant of a
   pair is the cell of the best mean reward (share less the control cost) per step.
 - **DropPolygon-v2** (its target, damping and stiffness drawn per episode, random held
@@ -23,7 +23,8 @@ A learner on a v2 id is read against these (docs/ENVIRONMENTS.md, v2):
   from rest and best on average over the held starts) and the start-aware oracle (the
   map's constant for the (shape the drop holds when the goal is posed, goal) pair; the
   shape is the start at reset, later the held shape whose share over the last interval
-  is >= 0.5, else the relaxed row), all on the same ``--seeds`` goal schedules and starts.
+  is >= 0.5, else the relaxed row), all on the same goal schedules and starts (the oracles
+  on ``--oracle-seeds`` of them).
   ``start_aware_minus_per_target`` is the mean paired difference of their returns with a
   95 % percentile bootstrap interval over the seeds.
 
@@ -260,18 +261,29 @@ def cell(u) -> list[float]:
     return [round(float(a), 4), round(float(f), 4)]
 
 
+def held_actions() -> np.ndarray:
+    """The actions of the holding constants (v2.HELD_CONSTANTS), most of them between grid points."""
+    (a_lo, a_hi), (f_lo, f_hi) = v1.A_RANGE, v1.F_RANGE
+    return np.array([[2 * (a - a_lo) / (a_hi - a_lo) - 1, 2 * (f - f_lo) / (f_hi - f_lo) - 1]
+                     for _, a, f in v2.HELD_CONSTANTS], np.float32)
+
+
 def transition_map(grid, n_seeds, steps, cache, pool_kw) -> dict:
-    """The map from every start over ``grid`` on DropPolygon-v2 at nominal dynamics."""
+    """The map from every start on DropPolygon-v2 at nominal dynamics, over ``grid`` and
+    the holding constants (``cells``: the grid's, then theirs)."""
     kw = dict(pool_kw, b_range=None, stiffness_range=None)
-    m = run_map(POLYGON, STARTS, n_seeds, grid, steps, kw, "lobe_shares", cache, "transition")
+    parts = [run_map(POLYGON, STARTS, n_seeds, cells, steps, kw, "lobe_shares", cache, tag)
+             for cells, tag in ((grid, "transition"), (held_actions(), "transition-held"))]
+    m = {k: np.concatenate([p[k] for p in parts], axis=1) for k in parts[0]}
     reward = m["mean"] + m["other"][..., None]  # (starts, cells, lobes): mean reward per step
     best = np.argmax(reward, axis=1)  # (starts, lobes)
     reached = m["last_quarter"].max(axis=1) >= REACHED
-    return {"reward": reward, "last_quarter": m["last_quarter"], "best": best, "reached": reached,
-            "blew_up": m["blew_up"]}
+    return {"cells": np.concatenate([grid, held_actions()]), "reward": reward, "last_quarter": m["last_quarter"],
+            "best": best, "reached": reached, "blew_up": m["blew_up"]}
 
 
-def polygon_refs(tmap, grid, seeds, steps, cache, pool_kw) -> dict:
+def polygon_refs(tmap, seeds, steps, cache, pool_kw) -> dict:
+    grid = tmap["cells"]
     held = np.arange(1, len(STARTS))
     avg = tmap["reward"][held].mean(axis=0)  # (cells, lobes): over the held starts
     targets = [n for n in range(1, N_LOBES + 1) if tmap["reached"][held, n - 1].any()]
@@ -320,7 +332,8 @@ def locking_refs(grid, n_map, seeds, steps, cache, pool_kw) -> dict:
     return out
 
 
-def shape_refs(tmap, grid, seeds, steps, cache, pool_kw) -> dict:
+def shape_refs(tmap, seeds, oracle_seeds, steps, cache, pool_kw) -> dict:
+    grid = tmap["cells"]
     goals = list(v2.SHAPE["goals"])
     cols = [g - 1 for g in goals]
     held = np.arange(1, len(STARTS))
@@ -329,9 +342,11 @@ def shape_refs(tmap, grid, seeds, steps, cache, pool_kw) -> dict:
     on_average = grid[np.argmax(reward[held].mean(axis=0), axis=0)]
     aware = grid[np.argmax(reward, axis=1)]  # (starts, goals, 2)
     tables = np.stack([from_rest, on_average])
-    per_target, pt_blew = run_seeds(SHAPE, per_target_policy, tables, seeds, steps, pool_kw, cache, "shape-target")
+    per_target, pt_blew = run_seeds(SHAPE, per_target_policy, tables, oracle_seeds, steps, pool_kw, cache,
+                                    "shape-target")
     reading = int(np.argmax(per_target.mean(axis=1)))
-    sa, sa_blew = run_seeds(SHAPE, start_aware_policy, aware[None], seeds, steps, pool_kw, cache, "shape-aware")
+    sa, sa_blew = run_seeds(SHAPE, start_aware_policy, aware[None], oracle_seeds, steps, pool_kw, cache,
+                            "shape-aware")
     # single constants: the cells best on average over the starts and the goals, by the map
     single = np.argsort(reward[held].mean(axis=(0, 2)))[::-1][:SINGLE_CANDIDATES]
     singles, s_blew = run_seeds(SHAPE, constants_policy, grid[single], seeds, steps, pool_kw, cache, "shape-single")
@@ -352,13 +367,14 @@ def shape_refs(tmap, grid, seeds, steps, cache, pool_kw) -> dict:
                         **spread(sa[0]), "blow_ups": int(sa_blew[0].sum())},
         "start_aware_minus_per_target": {"mean": float(diff.mean()), "std": float(diff.std(ddof=1)),
                                          "interval": bootstrap_mean(diff, np.random.default_rng(0)),
-                                         "level": LEVEL, "seeds": len(seeds),
+                                         "level": LEVEL, "seeds": len(oracle_seeds),
                                          "positive_seeds": int((diff > 0).sum())},
     }
 
 
-def map_summary(tmap, grid) -> dict:
+def map_summary(tmap) -> dict:
     """Which (start, target) pairs some constant reaches, and the start-aware constants."""
+    grid = tmap["cells"]
     return {
         "reached": {s: [n for n in range(1, N_LOBES + 1) if tmap["reached"][i, n - 1]] for i, s in enumerate(STARTS)},
         "best_last_quarter": {s: {str(n): round(float(tmap["last_quarter"][i, :, n - 1].max()), 3)
@@ -375,6 +391,8 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--id", action="append", default=[], help=f"a v2 id (repeatable; default all of {IDS})")
     p.add_argument("--seeds", type=int, default=16, help="episodes (seeds) each reference runs for (>= 8 for the docs)")
+    p.add_argument("--oracle-seeds", type=int, default=None,
+                   help="DropShape-v2: goal schedules the two oracles run (default: --seeds)")
     p.add_argument("--map-seeds", type=int, default=2, help="episodes per start and cell of the maps")
     p.add_argument("--grid", type=int, nargs=2, default=(25, 19), metavar=("NA", "NF"),
                    help="the maps' grid over the box (25 x 19: steps of 0.25 in a′ and 0.025 in f′)")
@@ -388,7 +406,9 @@ def main(argv=None) -> None:
     if unknown:
         print(f"references: unknown id(s) {unknown}; use some of {list(IDS)}", file=sys.stderr)
         raise SystemExit(2)
-    for name in ("seeds", "map_seeds"):
+    if args.oracle_seeds is None:
+        args.oracle_seeds = args.seeds
+    for name in ("seeds", "oracle_seeds", "map_seeds"):
         if getattr(args, name) < 1:
             print(f"references: --{name.replace('_', '-')}={getattr(args, name)} must be >= 1", file=sys.stderr)
             raise SystemExit(2)
@@ -404,20 +424,22 @@ def main(argv=None) -> None:
     pool_kw = {} if pool is None else {"cache_dir": str(pool)}
     grid = grid_actions(*args.grid)
     seeds = [EVAL_SEED + s for s in range(args.seeds)]
+    oracle_seeds = [EVAL_SEED + s for s in range(args.oracle_seeds)]  # the first --seeds of them are seeds'
 
     def steps_of(env_id):
         return args.steps or gym.spec(env_id).max_episode_steps
 
-    results = {"grid": list(args.grid), "seeds": args.seeds, "map_seeds": args.map_seeds}
+    results = {"grid": list(args.grid), "seeds": args.seeds, "oracle_seeds": args.oracle_seeds,
+               "map_seeds": args.map_seeds}
     if POLYGON in ids or SHAPE in ids:
         tmap = transition_map(grid, args.map_seeds, steps_of(POLYGON), cache, pool_kw)
-        results["transition_map"] = map_summary(tmap, grid)
+        results["transition_map"] = map_summary(tmap)
     if POLYGON in ids:
-        results[POLYGON] = polygon_refs(tmap, grid, seeds, steps_of(POLYGON), cache, pool_kw)
+        results[POLYGON] = polygon_refs(tmap, seeds, steps_of(POLYGON), cache, pool_kw)
     if LOCKING in ids:
         results[LOCKING] = locking_refs(grid, args.map_seeds, seeds, steps_of(LOCKING), cache, pool_kw)
     if SHAPE in ids:
-        results[SHAPE] = shape_refs(tmap, grid, seeds, steps_of(SHAPE), cache, pool_kw)
+        results[SHAPE] = shape_refs(tmap, seeds, oracle_seeds, steps_of(SHAPE), cache, pool_kw)
     results["seconds"] = round(time.perf_counter() - t0, 1)
     summary = {"seconds": results["seconds"]}
     if POLYGON in results:
