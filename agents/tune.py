@@ -322,8 +322,8 @@ def main(argv=None) -> int:
     p.add_argument("--cpus-per-trial", type=int, default=1, help="CPUs of a trial (default 1)")
     p.add_argument("--search-seed", type=int, default=0, help="seed of the draws from the space")
     p.add_argument("--out", default=None, help="output folder (default runs/results/tune/<env>)")
-    p.add_argument("--address", default=None, help="the Ray cluster (ray.init's address: auto, HOST:PORT, "
-                   "ray://HOST:PORT; default: RAY_ADDRESS, else a cluster started here, else a new local one)")
+    p.add_argument("--address", default=None, help="the Ray cluster to join (auto: RAY_ADDRESS, else the one "
+                   "`ray start` started here; HOST:PORT; ray://HOST:PORT); default: a new local cluster of its own")
     args = p.parse_args(argv)
     try:
         check_env_id(args.env)
@@ -342,8 +342,14 @@ def main(argv=None) -> int:
     out = Path(args.out or ROOT / "runs" / "results" / "tune" / args.env.split("/")[-1]).resolve()
     setup = Setup(args.env, str(Path(args.config).resolve()), str(out), timesteps, args.checkpoint_every,
                   args.eval_episodes, args.cpus_per_trial)
-    report = tune_ppo(setup, space, samples=args.samples, seeds=args.seeds, scheduler=args.scheduler,
-                      search_seed=args.search_seed, address=args.address)
+    from drop_env.analysis.ray_executor import RayConnectError
+
+    try:
+        report = tune_ppo(setup, space, samples=args.samples, seeds=args.seeds, scheduler=args.scheduler,
+                          search_seed=args.search_seed, address=args.address)
+    except RayConnectError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     print(f"{len(report['trials'])} trials -> {out / 'tune.json'}")
     for v in report["variants"]:
         score = "–" if v["eval_mean"] is None else f"{v['eval_mean']:.2f}"

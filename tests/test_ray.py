@@ -2,7 +2,9 @@
 module): the same map and the same cache as the local run, bit for bit; a killed driver
 resumes from the cache computing only what is missing; a killed worker's chunk is run
 again; each task runs as many numba threads as it has CPUs; a Tune run of 2 variants x 2
-seeds lands in the results. And nothing imports ray unless asked."""
+seeds lands in the results. An address that cannot be joined is one line of error, a
+local start that fails leaves no process behind, and without an address a run starts a
+cluster of its own. And nothing imports ray unless asked."""
 from __future__ import annotations
 
 import json
@@ -59,6 +61,123 @@ def _cached(cache: Path) -> dict[str, tuple[int, int]]:
 def _assert_same_map(m, ref):
     for name in FIELDS:
         np.testing.assert_array_equal(m.data[name], ref.data[name], err_msg=name, strict=True)
+
+
+# -- connecting -------------------------------------------------------------------------------
+# Port 1 (tcpmux) is closed on any machine that runs these tests: the connection is refused.
+TONGUES = ["-m", "drop_env", "tongues", "--a-range", "1,1", "--f-range", "1,1", "--no-progress", "--executor", "ray"]
+
+
+@pytest.mark.parametrize("command, address, prefix", [
+    (TONGUES, "127.0.0.1:1", "drop-env tongues: error: "),
+    (TONGUES, "ray://127.0.0.1:1", "drop-env tongues: error: "),
+    (["-m", "agents.tune"], "127.0.0.1:1", "error: "),
+])
+def test_an_address_where_nothing_listens_is_one_line_of_error(tmp_path, command, address, prefix):
+    out = tmp_path / "out"
+    # the timeout only keeps a regression from hanging the suite; the assertions are on the error
+    run = subprocess.run([sys.executable, *command, "--out", str(out), "--address", address], capture_output=True,
+                         text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert re.fullmatch(re.escape(f"{prefix}Ray address {address!r}: nothing accepts a connection at ")
+                        + r"\S+:1 \(Connection refused\); start the cluster \(ray start --head\) .*\n", run.stderr)
+    assert run.stdout == ""
+    assert not (out / "tune.json").exists() and not (out / "ray").exists()
+
+
+@pytest.mark.parametrize("address, message", [
+    ("ray://127.0.0.1:1", "Ray address 'ray://127.0.0.1:1' goes through Ray Client, which is not installed: "
+                          "pip install 'ray[client]'"),
+    ("http://127.0.0.1:1", "Ray address 'http://127.0.0.1:1': the only scheme is ray:// (Ray Client); "
+                           "give ray://HOST:PORT, HOST:PORT or auto"),
+    ("head", "Ray address 'head' is not auto, HOST:PORT or ray://HOST:PORT"),
+    ("ray://head", "Ray address 'ray://head': 'head' is not HOST:PORT with a port in 1..65535"),
+])
+def test_a_bad_address_is_named_before_ray_is_asked(monkeypatch, address, message):
+    from drop_env.analysis import ray_executor
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)  # as a process not yet connected
+    monkeypatch.setattr(ray, "init", lambda *a, **k: pytest.fail(f"ray.init{a, k} was called"))
+    monkeypatch.setitem(sys.modules, "grpc", None)  # Ray Client's transport missing (a minimal Ray)
+    with pytest.raises(ray_executor.RayConnectError) as err:
+        ray_executor.connect(address)
+    assert str(err.value) == message
+
+
+# A node whose start fails at its last step, all its processes up: ray.init leaves ray
+# nothing to shut down (it never got the node), so only connect can stop them.
+FAILED_START = textwrap.dedent("""
+    import json
+    import ray
+    from ray._private.node import Node
+    from drop_env.analysis.ray_executor import RayConnectError, connect
+    import psutil  # Ray's own copy
+
+    started = []
+
+    def fail(self):
+        started.extend((p.pid, p.create_time(), p.name()) for p in psutil.Process().children(recursive=True))
+        raise RuntimeError("the node failed (simulated)")
+
+    assert hasattr(Node, "_record_stats"), "the start's last step moved: simulate the failure elsewhere"
+    Node._record_stats = fail
+    try:
+        connect()
+        error = None
+    except RayConnectError as e:
+        error = str(e)
+
+    def running(pid, t):
+        try:
+            p = psutil.Process(pid)
+            return p.create_time() == t and p.status() != psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return False
+
+    print(json.dumps({"error": error, "started": [n for _, _, n in started],
+                      "left": [n for pid, t, n in started if running(pid, t)], "connected": ray.is_initialized()}))
+""")
+
+
+def test_a_failed_local_start_stops_what_it_started():
+    run = subprocess.run([sys.executable, "-c", FAILED_START], capture_output=True, text=True, cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    out = json.loads(run.stdout.splitlines()[-1])
+    assert out["error"] == "a local Ray cluster failed to start: the node failed (simulated)"
+    assert {"gcs_server", "raylet"} <= set(out["started"]), out["started"]
+    assert out["left"] == []
+    assert out["connected"] is False
+
+
+# agents.tune up to the point where it has connected: it prints the GCS it is on and stops
+# before any trial
+TUNE_CONNECTS = textwrap.dedent("""
+    import sys
+    import ray
+    from ray import tune
+    from agents.tune import main
+
+    def stop(cls, path):
+        print(ray.get_runtime_context().gcs_address)
+        raise SystemExit(0)
+
+    tune.Tuner.can_restore = classmethod(stop)
+    main(sys.argv[1:])
+""")
+
+
+def test_tune_without_an_address_starts_a_cluster_of_its_own(cluster, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "RAY_ADDRESS": cluster}  # a cluster running here, announced
+
+    def gcs(*args) -> str:
+        run = subprocess.run([sys.executable, "-c", TUNE_CONNECTS, "--out", str(tmp_path), *args], capture_output=True,
+                             text=True, cwd=ROOT, env=env, timeout=300)
+        assert run.returncode == 0, run.stderr[-2000:]
+        return run.stdout.split()[-1]
+
+    assert gcs("--address", "auto") == cluster  # asked for, it is joined
+    assert gcs() not in (cluster, "")
 
 
 def test_a_map_on_ray_equals_the_local_run_and_its_cache(cluster, local_map, tmp_path):

@@ -72,9 +72,10 @@ def run_chunks(chunks, *, cache_dir=None, executor: str = "local", address: str 
     new one is written there as soon as it is done, by this process.
 
     ``executor="ray"`` runs one Ray task per missing chunk on the cluster at ``address``
-    (``ray.init`` semantics: None starts a local cluster unless ``RAY_ADDRESS`` or a
-    cluster started here by ``ray start`` is found; ``"auto"``; ``"host:port"``;
-    ``"ray://host:port"``; a process already connected keeps its connection), each task
+    (:func:`~drop_env.analysis.ray_executor.connect`: None starts a new local cluster of
+    this process's own; ``"auto"`` joins ``RAY_ADDRESS`` or the cluster ``ray start`` started
+    here; ``"host:port"``; ``"ray://host:port"``; a process already connected keeps its
+    connection; an address that cannot be joined raises ``RayConnectError``), each task
     on ``task_cpus`` CPUs (default 1) with as many numba threads."""
     chunks = list(chunks)
     if executor not in EXECUTORS:

@@ -25,8 +25,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="where the runs go: this process (default) or a Ray cluster, one task per batch "
                         "(needs pip install 'drop_env[ray]'; the same results either way)")
     p.add_argument("--address", default=None,
-                   help="the Ray cluster (ray.init's address: auto, HOST:PORT, ray://HOST:PORT; default: "
-                        "RAY_ADDRESS, else a cluster started on this machine, else a new local one)")
+                   help="the Ray cluster to join (auto: RAY_ADDRESS, else the one `ray start` started here; "
+                        "HOST:PORT; ray://HOST:PORT); default: a new local cluster of its own")
     return p
 
 
