@@ -40,7 +40,7 @@ def test_human_mode_without_a_window_is_refused_naming_the_modes():
     import matplotlib
 
     assert matplotlib.get_backend().lower() == "agg"
-    message = (r"^render_mode='human' is not supported here: it needs a window and matplotlib's backend 'agg' "
+    message = (r"^render_mode='human' is not supported here: it needs a window and matplotlib's backend '[Aa]gg' "
                r"opens none; use None or one of \['rgb_array'\], or run with a display and a window backend "
                r"\(MPLBACKEND=TkAgg\)$")
     with pytest.raises(ValueError, match=message):
