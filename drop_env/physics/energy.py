@@ -1,7 +1,8 @@
 """Energy and angular momentum of a batch of network states (numpy, (B, N, 2) arrays).
 
-:func:`spring_energy` is the one definition of a spring's stretch and energy: numpy runs
-it on arrays here, torch on tensors and numba, compiled, on the numbers of one spring."""
+:func:`spring_energy` is the one definition of a spring's stretch and energy, and
+:func:`mass_kinetic_energy` that of a mass's kinetic energy: numpy runs them on arrays
+here, torch on tensors and numba, compiled, on the numbers of one spring or mass."""
 from __future__ import annotations
 
 import numpy as np
@@ -13,11 +14,6 @@ def neo_hookean_energy(lam, inv_lam):
     """Energy of a unit spring at stretch λ, given λ and 1/λ: λ²/2 + 1/λ − 3/2 (zero at
     rest, dU/dλ = λ − 1/λ²)."""
     return 0.5 * lam * lam + inv_lam - 1.5
-
-
-def neo_hookean_potential(lam):
-    """Energy of a unit spring at stretch λ: λ²/2 + 1/λ − 3/2."""
-    return neo_hookean_energy(lam, 1.0 / lam)
 
 
 def spring_energy(d2, inv_d, rest, inv_rest):
@@ -40,8 +36,14 @@ def potential_energy(x, edges, rest) -> np.ndarray:
     return stretches_and_potential(x, edges, rest)[1]
 
 
+def mass_kinetic_energy(vx, vy):
+    """½|v|² of a unit mass with velocity (vx, vy); the kernels sum it over the masses."""
+    return 0.5 * (vx * vx + vy * vy)
+
+
 def kinetic_energy(v) -> np.ndarray:
-    return 0.5 * np.einsum("bnk,bnk->b", v, v)
+    """Σ over masses of ½|v|²: (B,)."""
+    return mass_kinetic_energy(v[..., 0], v[..., 1]).sum(axis=-1)
 
 
 def total_energy(x, v, edges, rest) -> np.ndarray:

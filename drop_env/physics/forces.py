@@ -20,9 +20,10 @@ j, with d = x_j − x_i, length Δ = |d|, unit vector u = d/Δ, rest length δ, 
 The radial forcing on every free mass is a′ sin φ ĉ_i, ĉ_i the unit vector from the
 origin to the mass. The centre mass is held fixed.
 
-:func:`spring_force` is the one definition of a spring's force: numpy runs it on arrays
-(:func:`spring_forces`), torch on tensors and numba, compiled, on the numbers of one
-spring. Written on d and 1/Δ, one 1/√(d·d) per spring is all it needs.
+:func:`spring_force` is the one definition of a spring's force and :func:`radial_forcing`
+that of the forcing on a mass: numpy runs them on arrays (:func:`accelerations`), torch
+on tensors and numba, compiled, on the numbers of one spring or mass. Written on d and
+1/Δ, one 1/√(d·d) per spring is all a spring needs.
 """
 from __future__ import annotations
 
@@ -32,6 +33,10 @@ DAMPING_LAWS = ("none", "axial", "relative", "paper-eq7")
 # The law as a number: compiled kernels take it as a constant and build only its branch.
 NONE, AXIAL, RELATIVE, PAPER_EQ7 = range(4)
 LAW_CODES = dict(zip(DAMPING_LAWS, range(4)))
+# Added to |x|² under the root of the forcing direction: a direction of 0 at the origin
+# instead of 0/0, a normal number in float32 as in float64, and lost in the rounding of
+# |x|² (either precision) for every mass farther than 2e-7 from the origin.
+RADIUS2_FLOOR = 1e-30
 
 
 def spring_force(law, dx, dy, dvx, dvy, inv_d, inv_rest, rest2, b):
@@ -74,10 +79,12 @@ def spring_forces(x, v, edges, rest, damping: str, b: float) -> np.ndarray:
     return np.stack([fx, fy], axis=-1)
 
 
-def forcing_directions(x: np.ndarray) -> np.ndarray:
-    """ĉ_i = x_i/|x_i| (B, N, 2), zero at the origin."""
-    r = np.sqrt(np.maximum(np.einsum("bnk,bnk->bn", x, x), 1e-300))
-    return x / r[..., None]
+def radial_forcing(x, y, s, sqrt):
+    """The forcing s ĉ (fx, fy) on a mass at (x, y), ĉ the unit vector from the origin
+    to it, for s = a′ sin φ; ``sqrt`` is the caller's square root (np.sqrt, torch.sqrt,
+    math.sqrt). Numbers, arrays or tensors alike."""
+    g = s / sqrt(x * x + y * y + RADIUS2_FLOOR)
+    return g * x, g * y
 
 
 def accelerations(x, v, phase, a, edges, rest, fixed, damping: str, b: float, forcing: bool):
@@ -88,6 +95,8 @@ def accelerations(x, v, phase, a, edges, rest, fixed, damping: str, b: float, fo
     np.add.at(acc, (slice(None), edges[:, 0]), fe)
     np.add.at(acc, (slice(None), edges[:, 1]), -fe)
     if forcing:
-        acc += (a * np.sin(phase))[:, None, None] * forcing_directions(x)
+        fx, fy = radial_forcing(x[..., 0], x[..., 1], (a * np.sin(phase))[:, None], np.sqrt)
+        acc[..., 0] += fx
+        acc[..., 1] += fy
     acc[:, fixed] = 0.0
     return acc

@@ -16,7 +16,9 @@ is stopped at substep 0, as a compressed one is.
 
 The tests themselves are written here once, as plain arithmetic on numbers: numpy runs
 them on arrays, torch on tensors and numba inlines them on scalars, so every backend
-decides alike.
+decides alike. So is what a check decides for a member (:func:`verdict`), which state
+it holds after it (:func:`settle`) and the energy its samples show (:func:`shown_energy`);
+those take the caller's ``where`` (np.where, torch.where, or numba's scalar select).
 """
 from __future__ import annotations
 
@@ -96,3 +98,26 @@ def failure_code(energy_gain, min_stretch_seen, min_area, min_stretch, max_gain)
     code = (min_stretch_seen < min_stretch) * COMPRESSED + (min_stretch_seen >= min_stretch) * (
         (min_area <= 0.0) * FOLDED + (min_area > 0.0) * (energy_gain > max_gain) * ENERGY)
     return NONFINITE + finite * (code - NONFINITE)
+
+
+def verdict(judged, code, at, status, fail_step, where):
+    """What a check decides for the members it judged (those running): a member whose
+    state passed (``code`` OK) goes on with it; the others stop, with the code as their
+    status and ``at``, the substep that broke, as their fail_step, and keep their last
+    good state. Returns (go, stop, status, fail_step)."""
+    go = judged & (code == OK)
+    stop = judged & (code != OK)
+    return go, stop, where(stop, code, status), where(stop, at, fail_step)
+
+
+def settle(go, stop, new, last_good, current, where):
+    """A member's state (or phase, or energy) after a verdict: the new one if it goes on,
+    its last good one if it stopped, its current one if it was not judged."""
+    return where(go, new, where(stop, last_good, current))
+
+
+def shown_energy(energy, energy_ref, where):
+    """The energy the samples of a member show while it holds a state: the state's own,
+    or its reference where that is not finite (a state bad from the start has no good
+    energy to repeat)."""
+    return where(energy - energy == 0.0, energy, energy_ref)

@@ -6,9 +6,14 @@ import numpy as np
 from ...physics.energy import kinetic_energy, stretches_and_potential, total_energy
 from ...physics.forces import accelerations
 from ..front import Kernel
-from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
-from ...physics.step_control import error_norm, step_factor
+from ...physics.stability import OK, failure_code, settle, shown_energy, twice_signed_area, verdict
+from ...physics.step_control import error_norm, interval_clock, next_step, trial_step, trial_verdict
 from ...physics.tableaus import rk_step
+
+
+def _per_member(mask):
+    """A (B,) mask broadcast against (B, N, 2) arrays."""
+    return mask[:, None, None]
 
 
 class NumpyKernel(Kernel):
@@ -49,10 +54,9 @@ class NumpyKernel(Kernel):
         while they stay (members stopped in an earlier call hold their last good state,
         and a state that is bad from the start has none: it repeats its reference)."""
         code, energy = self._check(st.positions, st.velocities, st.energy_ref)
-        new_fail = (st.status == OK) & (code != OK)
-        st.status[new_fail] = code[new_fail]
-        st.fail_step[new_fail] = st.step[new_fail]
-        return np.where(np.isfinite(energy), energy, st.energy_ref)
+        _, _, st.status[:], st.fail_step[:] = verdict(st.status == OK, code, st.step, st.status, st.fail_step,
+                                                      np.where)
+        return shown_energy(energy, st.energy_ref, np.where)
 
     @staticmethod
     def _store(record, m, members, x, v, energy, ph):
@@ -71,21 +75,16 @@ class NumpyKernel(Kernel):
         for s in range(1, n_steps + 1):
             alive = st.status == OK
             if alive.any():
-                prev = (x.copy(), v.copy(), ph.copy())
                 xn, vn, phn, _, stage_acc = rk_step(accel, x, v, ph, omega, sc.dt, tab, acc0)
                 st.rhs_evals[alive] += tab.stages - (acc0 is not None)
                 acc0 = stage_acc[-1] if tab.fsal else None
-                x[alive], v[alive], ph[alive] = xn[alive], vn[alive], phn[alive]
-                st.step[alive] += 1
-                code, energy = self._check(x, v, st.energy_ref)
-                new_fail = alive & (code != OK)
-                st.status[new_fail] = code[new_fail]
-                st.fail_step[new_fail] = st.step[new_fail]
-                # Keep the last good state: the one before the substep that broke it.
-                x[new_fail], v[new_fail], ph[new_fail] = (p[new_fail] for p in prev)
-                st.step[new_fail] -= 1
-                ok = alive & ~new_fail
-                last_energy[ok] = energy[ok]
+                code, energy = self._check(xn, vn, st.energy_ref)
+                go, _, st.status[:], st.fail_step[:] = verdict(alive, code, st.step + 1, st.status, st.fail_step,
+                                                               np.where)
+                # A member that stops keeps its last good state: the one it holds.
+                x[go], v[go], ph[go] = xn[go], vn[go], phn[go]
+                st.step[go] += 1
+                last_energy[go] = energy[go]
             if record and s % every == 0:
                 self._store(record, s // every - 1, everyone, x, v, last_energy, ph)
 
@@ -103,49 +102,38 @@ class NumpyKernel(Kernel):
         acc0 = np.zeros_like(x)
         have_acc0 = np.zeros(B, bool)
 
-        def stop(members, code):
-            st.status[members] = code
-            st.fail_step[members] = st.step[members] + 1  # the interval that broke
-            x[members], v[members], ph[members] = (p[members] for p in kept)
-
         while True:
             idx = np.flatnonzero((st.status == OK) & (done < n_steps))
             if idx.size == 0:
                 break
-            rem = dt - tau[idx]
-            # A remainder within rounding of the step is taken whole: no sliver step.
-            lands = h[idx] >= rem * (1.0 - 1e-12)
-            hi = np.where(lands, rem, h[idx])
+            lands, hi = trial_step(h[idx], dt - tau[idx], np.where)
             known = have_acc0[idx]
             a0 = acc0[idx] if known.all() else None
             xi, vi = x[idx], v[idx]
             xn, vn, phn, (ex, ev), stage_acc = rk_step(self._accel(a[idx]), xi, vi, ph[idx], omega[idx], hi, tab, a0)
             st.rhs_evals[idx] += tab.stages - (a0 is not None)
             err = error_norm(ex, ev, xi, vi, xn, vn, sc.rtol, sc.atol)
-            accepted = err <= 1.0
-            factor = step_factor(err, exponent)
-            # After a rejection never grow; after a comfortable landing keep the step the
-            # control had before the interval's end clipped it.
-            h_new = hi * np.where(accepted, factor, np.minimum(factor, 1.0))
-            h[idx] = np.where(accepted & lands & (factor >= 1.0), np.maximum(h[idx], h_new), h_new)
+            accepted, h[idx], too_small = next_step(h[idx], hi, lands, err, exponent, dt, np.where, np.clip)
             # The current state's accelerations are known for the next try either way:
             # stage 1's after a rejection, the last stage's (FSAL) after an acceptance.
-            acc0[idx] = np.where(accepted[:, None, None], stage_acc[-1], stage_acc[0]) if tab.fsal else acc0[idx]
+            acc0[idx] = np.where(_per_member(accepted), stage_acc[-1], stage_acc[0]) if tab.fsal else acc0[idx]
             have_acc0[idx] = tab.fsal
-            too_small = idx[~accepted & (h[idx] < MIN_STEP_FRACTION * dt)]
-            stop(too_small, STEP_SIZE)
 
-            go = idx[accepted]
-            x[go], v[go], ph[go] = xn[accepted], vn[accepted], phn[accepted]
-            # Checked on the whole batch: numpy's sums then never depend on which members
-            # happen to step together, and a cut run repeats its energies bit for bit.
-            code, energy = (c[go] for c in self._check(x, v, st.energy_ref))
-            stop(go[code != OK], code[code != OK])
-            ok = go[code == OK]
-            last_energy[ok] = energy[code == OK]
-            landed = ok[lands[accepted][code == OK]]
-            tau[ok] += hi[accepted][code == OK]
-            tau[landed] = 0.0
+            # The trial states, checked on the whole batch: numpy's sums then never depend
+            # on which members happen to step together, and a cut run repeats its
+            # energies bit for bit.
+            xt, vt = x.copy(), v.copy()
+            xt[idx], vt[idx] = xn, vn
+            code, energy = (c[idx] for c in self._check(xt, vt, st.energy_ref))
+            go, stop, st.status[idx], st.fail_step[idx] = trial_verdict(
+                True, accepted, too_small, code, st.step[idx] + 1, st.status[idx], st.fail_step[idx], np.where)
+            # A member that stops returns to the state at the end of its last whole interval.
+            x[idx] = settle(_per_member(go), _per_member(stop), xn, kept[0][idx], xi, np.where)
+            v[idx] = settle(_per_member(go), _per_member(stop), vn, kept[1][idx], vi, np.where)
+            ph[idx] = settle(go, stop, phn, kept[2][idx], ph[idx], np.where)
+            last_energy[idx] = np.where(go, energy, last_energy[idx])
+            landed, tau[idx] = interval_clock(go, lands, tau[idx], hi, np.where)
+            landed = idx[landed]
             done[landed] += 1
             st.step[landed] += 1
             for p, q in zip(kept, (x, v, ph)):
@@ -157,7 +145,7 @@ class NumpyKernel(Kernel):
         if record:
             # A stopped member repeats its frozen state (and its energy) from then on.
             for b in np.flatnonzero(done < n_steps):
-                e = total_energy(x[b:b + 1], v[b:b + 1], self.network.edges, self.network.rest_lengths)[0]
-                e = e if np.isfinite(e) else st.energy_ref[b]
+                e = shown_energy(total_energy(x[b:b + 1], v[b:b + 1], self.network.edges, self.network.rest_lengths)[0],
+                                 st.energy_ref[b], np.where)
                 for m in range(done[b] // every, n_steps // every):
                     self._store(record, m, [b], x, v, np.full(B, e), ph)

@@ -21,7 +21,7 @@ Float64 is the default. With ``dtype="float32"`` the positions, velocities and a
 force work are float32; the forcing phase, the step sizes and the time within an
 interval stay float64: they are B numbers, and in float32 the phase would drift by
 rounding (~2e-7 rad per substep near 2π) and the landing test on an interval end
-(relative 1e-12) would be meaningless.
+(relative ``step_control.LANDING_TOLERANCE``, 1e-12) would be meaningless.
 """
 from __future__ import annotations
 
@@ -32,11 +32,12 @@ import numpy as np
 import torch
 
 from ..front import Kernel
-from ...physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE, failure_code, twice_signed_area
-from ...physics.energy import spring_energy
-from ...physics.forces import LAW_CODES, NONE, spring_force
+from ...physics import step_control
+from ...physics.stability import OK, failure_code, settle, shown_energy, twice_signed_area, verdict
+from ...physics.energy import mass_kinetic_energy, spring_energy
+from ...physics.forces import LAW_CODES, NONE, radial_forcing, spring_force
 from ...physics.phase import advanced_phase
-from ...physics.step_control import FAC_MAX, FAC_MIN, SAFETY
+from ...physics.step_control import interval_clock, next_step, rms_error, scaled_error, trial_step, trial_verdict
 
 DTYPES = {"float64": torch.float64, "float32": torch.float32}
 COMPILE_MODES = ("auto", "eager", "graph", "compile", "compile+graph")
@@ -50,20 +51,17 @@ WARMUP_RUNS = 3
 
 
 def step_factor(err, exponent):
-    """Torch twin of :func:`drop_env.physics.step_control.step_factor` (the numpy one
-    cannot run on CUDA tensors): the same constants, the same clip, inf -> FAC_MIN."""
-    return torch.clamp(SAFETY * err.pow(-exponent), min=FAC_MIN, max=FAC_MAX)
+    """:func:`drop_env.physics.step_control.step_factor` on tensors (torch's clamp: the
+    numpy clip cannot run on CUDA tensors)."""
+    return step_control.step_factor(err, exponent, torch.clamp)
 
 
 def error_norm(ex, ev, x, v, xn, vn, rtol, atol):
-    """Torch twin of :func:`drop_env.physics.step_control.error_norm` for batch-last
-    tensors (N, 2, B): the RMS over all 4N coordinates of the scaled error, inf where it
-    is not finite."""
-    qx = ex / (atol + rtol * torch.maximum(x.abs(), xn.abs()))
-    qv = ev / (atol + rtol * torch.maximum(v.abs(), vn.abs()))
-    ms = ((qx * qx).sum((0, 1)) + (qv * qv).sum((0, 1))) / (4 * x.shape[0])
-    err = torch.sqrt(ms)
-    return torch.where(torch.isfinite(err), err, math.inf)
+    """:func:`drop_env.physics.step_control.error_norm` for batch-last tensors (N, 2, B):
+    the RMS over all 4N coordinates of the scaled error, inf where it is not finite."""
+    qx = scaled_error(ex, x, xn, rtol, atol, torch.maximum)
+    qv = scaled_error(ev, v, vn, rtol, atol, torch.maximum)
+    return rms_error((qx * qx).sum((0, 1)) + (qv * qv).sum((0, 1)), 4 * x.shape[0], torch.sqrt, torch.where)
 
 
 def _mask(m):
@@ -185,8 +183,6 @@ class TorchKernel(Kernel):
             self._seg_idx = torch.as_tensor(idx.ravel(), device=dev)
             self._seg_sign = torch.as_tensor(sign, dtype=dt, device=dev)[:, :, None, None]
             self._deg = deg
-        # The floor of the forcing directions' radius: numpy's 1e-300 is 0 in float32.
-        self._tiny = 1e-300 if self.dtype == torch.float64 else torch.finfo(torch.float32).tiny
         # A plain float: the property counts masses with numpy, which torch.compile would
         # trace as a data-dependent read (a host sync, fatal inside a CUDA graph).
         self._energy_bound = float(self.energy_growth_bound)
@@ -234,16 +230,15 @@ class TorchKernel(Kernel):
         fx, fy = spring_force(self._law, d[:, 0], d[:, 1], *dv, torch.rsqrt(dd), self._inv_rest, self._rest2, sc.b)
         acc = self._scatter(torch.stack((fx, fy), 1))
         if sc.forcing:
-            # a′ sin φ x/|x|, the radius floored as in forces.forcing_directions.
-            rinv = torch.rsqrt(torch.clamp(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1], min=self._tiny))
-            acc = torch.addcmul(acc, x, ((a * torch.sin(ph)).to(x.dtype) * rinv)[:, None])
+            fx, fy = radial_forcing(x[:, 0], x[:, 1], (a * torch.sin(ph)).to(x.dtype), torch.sqrt)
+            acc = acc + torch.stack((fx, fy), 1)
         return acc.index_fill_(0, self._fixed, 0.0)
 
     def _energy(self, x, v):
         """Total energy (B,) in float64, and the springs' stretches (E, B)."""
         dd = self._springs(x)[1]
         lam, u = spring_energy(dd, torch.rsqrt(dd), self._rest, self._inv_rest)
-        kin = 0.5 * (v * v).sum((0, 1))
+        kin = mass_kinetic_energy(v[:, 0], v[:, 1]).sum(0)
         return (kin + u.sum(0)).double(), lam
 
     def _min_area(self, x):
@@ -316,13 +311,12 @@ class TorchKernel(Kernel):
         alive = R.status == OK
         xn, vn, phn, _, acc_last = self._rk(R.x, R.v, R.ph, R.omega, R.a, self.scene.dt, R.acc0)
         code, energy = self._check(xn, vn, R.energy_ref)
-        fail = alive & (code != OK)
-        ok = alive & (code == OK)
+        ok, _, status, fail_step = verdict(alive, code, R.step + 1, R.status, R.fail_step, torch.where)
         R.rhs_evals.add_(alive.long() * self._evals)
-        R.status.copy_(torch.where(fail, code, R.status))
-        R.fail_step.copy_(torch.where(fail, R.step + 1, R.fail_step))
+        R.status.copy_(status)
+        R.fail_step.copy_(fail_step)
         R.step.add_(ok.long())
-        # A failing member keeps its state: the one before the substep that broke it.
+        # A member that stops keeps its last good state: the one it holds.
         R.x.copy_(torch.where(_mask(ok), xn, R.x))
         R.v.copy_(torch.where(_mask(ok), vn, R.v))
         R.ph.copy_(torch.where(ok, phn, R.ph))
@@ -335,39 +329,28 @@ class TorchKernel(Kernel):
         loop body, masked instead of indexed)."""
         sc, dt = self.scene, self.scene.dt
         act = (R.status == OK) & (R.done < R.n_target)
-        rem = dt - R.tau
-        # A remainder within rounding of the step is taken whole: no sliver step.
-        lands = R.h >= rem * (1.0 - 1e-12)
-        hi = torch.where(lands, rem, R.h)
+        lands, hi = trial_step(R.h, dt - R.tau, torch.where)
         xn, vn, phn, (ex, ev), acc_last = self._rk(R.x, R.v, R.ph, R.omega, R.a, hi, R.acc0)
         R.rhs_evals.add_(act.long() * self._evals)
         err = error_norm(ex, ev, R.x, R.v, xn, vn, sc.rtol, sc.atol).double()
-        accept = err <= 1.0
-        factor = step_factor(err, self._exponent)
-        # After a rejection never grow; after a comfortable landing keep the step the
-        # control had before the interval's end clipped it.
-        h_new = hi * torch.where(accept, factor, torch.clamp(factor, max=1.0))
-        h_new = torch.where(accept & lands & (factor >= 1.0), torch.maximum(R.h, h_new), h_new)
-        R.h.copy_(torch.where(act, h_new, R.h))
-        go = act & accept
+        accept, h_next, too_small = next_step(R.h, hi, lands, err, self._exponent, dt, torch.where, torch.clamp)
+        R.h.copy_(torch.where(act, h_next, R.h))
         if R.acc0 is not None:
             # The current state's accelerations are known for the next try either way:
             # unchanged after a rejection, the last stage's (FSAL) after an acceptance.
-            R.acc0.copy_(torch.where(_mask(go), acc_last, R.acc0))
-        too_small = act & ~accept & (R.h < MIN_STEP_FRACTION * dt)
+            R.acc0.copy_(torch.where(_mask(act & accept), acc_last, R.acc0))
         code, energy = self._check(xn, vn, R.energy_ref)
-        bad = go & (code != OK)
-        ok = go & (code == OK)
-        stop = too_small | bad
+        ok, stop, status, fail_step = trial_verdict(act, accept, too_small, code, R.step + 1, R.status, R.fail_step,
+                                                    torch.where)
+        R.status.copy_(status)
+        R.fail_step.copy_(fail_step)
         # A member that stops returns to the state at the end of its last whole interval.
-        R.status.copy_(torch.where(stop, torch.where(too_small, STEP_SIZE, code).to(torch.int8), R.status))
-        R.fail_step.copy_(torch.where(stop, R.step + 1, R.fail_step))
-        R.x.copy_(torch.where(_mask(ok), xn, torch.where(_mask(stop), R.kept_x, R.x)))
-        R.v.copy_(torch.where(_mask(ok), vn, torch.where(_mask(stop), R.kept_v, R.v)))
-        R.ph.copy_(torch.where(ok, phn, torch.where(stop, R.kept_ph, R.ph)))
+        R.x.copy_(settle(_mask(ok), _mask(stop), xn, R.kept_x, R.x, torch.where))
+        R.v.copy_(settle(_mask(ok), _mask(stop), vn, R.kept_v, R.v, torch.where))
+        R.ph.copy_(settle(ok, stop, phn, R.kept_ph, R.ph, torch.where))
         R.last_energy.copy_(torch.where(ok, energy, R.last_energy))
-        landed = ok & lands
-        R.tau.copy_(torch.where(landed, 0.0, torch.where(ok, R.tau + hi, R.tau)))
+        landed, tau = interval_clock(ok, lands, R.tau, hi, torch.where)
+        R.tau.copy_(tau)
         R.done.add_(landed.long())
         R.step.add_(landed.long())
         R.kept_x.copy_(torch.where(_mask(landed), R.x, R.kept_x))
@@ -508,10 +491,10 @@ class TorchKernel(Kernel):
         """Check the states a call starts from (NumpyKernel._start) and make the FSAL
         accelerations of the current state, which the first step would make anyway."""
         code, energy = self._check(R.x, R.v, R.energy_ref)
-        new_fail = (R.status == OK) & (code != OK)
-        R.status.copy_(torch.where(new_fail, code, R.status))
-        R.fail_step.copy_(torch.where(new_fail, R.step, R.fail_step))
-        R.last_energy.copy_(torch.where(torch.isfinite(energy), energy, R.energy_ref))
+        _, _, status, fail_step = verdict(R.status == OK, code, R.step, R.status, R.fail_step, torch.where)
+        R.status.copy_(status)
+        R.fail_step.copy_(fail_step)
+        R.last_energy.copy_(shown_energy(energy, R.energy_ref, torch.where))
         if R.acc0 is not None and n_steps > 0:
             # Stage 1 of a step sits at the current state with the current phase, so this
             # is bit for bit the acceleration that step would compute; counted as its.
@@ -565,8 +548,7 @@ class TorchKernel(Kernel):
         if record:
             # A stopped member repeats its frozen state (and its energy) from then on.
             every, T = self.scene.record_every, n_steps // self.scene.record_every
-            energy, _ = self._energy(R.x, R.v)
-            energy = torch.where(torch.isfinite(energy), energy, R.energy_ref)
+            energy = shown_energy(self._energy(R.x, R.v)[0], R.energy_ref, torch.where)
             after = (torch.arange(T, device=self.device)[:, None] >= (R.done // every)[None, :]) & (R.done < n_steps)
             frozen = {"positions": R.x, "velocities": R.v, "energy": energy, "phase": R.ph}
             for name, buf in R.record.items():

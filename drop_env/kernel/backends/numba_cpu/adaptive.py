@@ -8,10 +8,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ....physics.stability import MIN_STEP_FRACTION, OK, STEP_SIZE
+from ....physics.stability import OK
 from .combinations import combine, combine_lanes, combine_partitioned
 from .forces import derivative_lanes, derivative_single, kinetic
-from .jit import ENTRY, INNER_NOALIAS, advanced_phase, failure_code, step_factor
+from .jit import (ENTRY, INNER_NOALIAS, advanced_phase, clip, failure_code, interval_clock, next_step, rms_error,
+                  scaled_error, select, settle, shown_energy, trial_step, trial_verdict, verdict)
 from .records import copy_members, store
 from .workspace import carve
 
@@ -49,34 +50,29 @@ def error_norms(errsum, err, cur, trial, stages, acc, te, h, rtol, atol):
     if L == 1:
         total = 0.0
         for z in range(2 * half):
-            q = e[z] / (atol + rtol * max(abs(y0[z]), abs(y1[z])))
+            q = scaled_error(e[z], y0[z], y1[z], rtol, atol, max)
             total += q * q
         errsum[0] = total
     else:
         for q in range(4 * N):
             for l in range(L):
                 z = q * L + l
-                u = e[z] / (atol + rtol * max(abs(y0[z]), abs(y1[z])))
+                u = scaled_error(e[z], y0[z], y1[z], rtol, atol, max)
                 errsum[l] += u * u
 
 
 @njit(**INNER_NOALIAS)
 def move_lanes(cur, trial, kept, acc0, acc_last, take, back, landed):
-    """The state moves of one adaptive pass, for the whole chunk: an accepted member takes
-    its trial state and its last stage's accelerations (FSAL), a stopped one returns to
-    its kept state, and one that completed an interval keeps its new state."""
+    """The state moves of one adaptive pass, for the whole chunk: a member that goes on
+    takes its trial state and its last stage's accelerations (FSAL), a stopped one returns
+    to its kept state, and one that completed an interval keeps its new state."""
     _, N, L = cur.shape
     for c in range(4):
         for n in range(N):
             for l in range(L):
-                y = cur[c, n, l]
-                if take[l]:
-                    y = trial[c, n, l]
-                elif back[l]:
-                    y = kept[c, n, l]
+                y = settle(take[l], back[l], trial[c, n, l], kept[c, n, l], cur[c, n, l], select)
                 cur[c, n, l] = y
-                if landed[l]:
-                    kept[c, n, l] = y
+                kept[c, n, l] = select(landed[l], y, kept[c, n, l])
     for c in range(2):
         for n in range(N):
             for l in range(L):
@@ -112,7 +108,8 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
             combination = combine_partitioned
         else:
             combination = combine
-        Q, phase, step, status, fail_step, energy_ref, rhs_evals, step_size = batch
+        Q, phase, step, status, fail_step = batch.q, batch.phase, batch.step, batch.status, batch.fail_step
+        energy_ref, rhs_evals, step_size = batch.energy_ref, batch.rhs_evals, batch.step_size
         n_steps, dt, b, forcing, every, rtol, atol = (call.n_steps, call.dt, call.b, call.forcing, call.every,
                                                       call.rtol, call.atol)
         wv, wx, tc, te, exponent = tab.wv, tab.wx, tab.c, tab.err, tab.exponent
@@ -144,24 +141,20 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                 h[l] = step_size[b0 + l]
                 hi[l] = tau[l] = 0.0
                 done[l] = 0
-            h_min = MIN_STEP_FRACTION * dt
 
             # The start is checked. (S > 0 is true, but not a constant: a flag a compiled
             # force pass takes as data, so one pass serves checked and unchecked stages.)
             forces(law, S > 0, cur, acc[0], ph, amp, net, b, forcing, lane)
-            kinetic(cur, flat_cur, kin)
+            kinetic(cur, kin)
             for l in range(L):
                 e0 = kin[l] + pot[l]
-                last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
-                if alive[l]:
-                    code = failure_code(e0 - energy_ref[b0 + l], min_lam[l], min_area[l], call.min_stretch,
-                                        call.max_growth)
-                    if code != OK:
-                        alive[l] = False
-                        status[b0 + l] = code
-                        fail_step[b0 + l] = step[b0 + l]
-                    else:
-                        rhs_evals[b0 + l] += 1
+                last_e[l] = shown_energy(e0, energy_ref[b0 + l], select)
+                code = failure_code(e0 - energy_ref[b0 + l], min_lam[l], min_area[l], call.min_stretch,
+                                    call.max_growth)
+                go, _, status[b0 + l], fail_step[b0 + l] = verdict(alive[l], code, step[b0 + l], status[b0 + l],
+                                                                   fail_step[b0 + l], select)
+                alive[l] = go
+                rhs_evals[b0 + l] += go
             for l in range(L):
                 kept_e[l] = last_e[l]
 
@@ -170,10 +163,7 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                 for l in range(L):
                     hi[l] = 0.0
                     if alive[l] and done[l] < n_steps:
-                        rem = dt - tau[l]
-                        # A remainder within rounding of the step is taken whole: no sliver step.
-                        lands[l] = h[l] >= rem * (1.0 - 1e-12)
-                        hi[l] = rem if lands[l] else h[l]
+                        lands[l], hi[l] = trial_step(h[l], dt - tau[l], select)
                         n_active += 1
                 if n_active == 0:
                     break
@@ -191,7 +181,7 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                 else:
                     combine_lanes(trial, cur, stages, acc, wv, wx, S, hi)
                 error_norms(errsum, err, cur, trial, stages, acc, te, hi, rtol, atol)
-                kinetic(trial, flat_trial, kin)
+                kinetic(trial, kin)
                 for l in range(L):
                     take[l] = False
                     back[l] = False
@@ -199,42 +189,23 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                     if hi[l] == 0.0:
                         continue
                     rhs_evals[b0 + l] += S - 1
-                    e = math.sqrt(errsum[l] / (4 * N))
-                    if not math.isfinite(e):
-                        e = np.inf
-                    ok = e <= 1.0
-                    factor = step_factor(e, exponent)
-                    h_new = hi[l] * (factor if ok else min(factor, 1.0))
-                    # After a comfortable landing keep the step the interval's end clipped.
-                    h[l] = max(h[l], h_new) if (ok and lands[l] and factor >= 1.0) else h_new
-                    if not ok:
-                        if h[l] >= h_min:
-                            continue
-                        code = STEP_SIZE
-                    else:
-                        energy = kin[l] + pot[l]
-                        code = failure_code(energy - energy_ref[b0 + l], min_lam[l], min_area[l],
-                                            call.min_stretch, call.max_growth)
-                    if code != OK:
-                        # Stop at the end of the last whole interval.
-                        alive[l] = False
-                        back[l] = True
-                        status[b0 + l] = code
-                        fail_step[b0 + l] = step[b0 + l] + 1
-                        ph[l] = kept_ph[l]
-                        last_e[l] = kept_e[l]
-                        continue
-                    take[l] = True
-                    ph[l] = advanced_phase(ph[l], hi[l], omega[l], np.floor)
-                    last_e[l] = kin[l] + pot[l]
-                    tau[l] += hi[l]
-                    if lands[l]:
-                        landed[l] = True
-                        tau[l] = 0.0
-                        done[l] += 1
-                        step[b0 + l] += 1
-                        kept_ph[l] = ph[l]
-                        kept_e[l] = last_e[l]
+                    e = rms_error(errsum[l], 4 * N, math.sqrt, select)
+                    ok, h[l], too_small = next_step(h[l], hi[l], lands[l], e, exponent, dt, select, clip)
+                    energy = kin[l] + pot[l]
+                    code = failure_code(energy - energy_ref[b0 + l], min_lam[l], min_area[l], call.min_stretch,
+                                        call.max_growth)
+                    go, stop, status[b0 + l], fail_step[b0 + l] = trial_verdict(
+                        True, ok, too_small, code, step[b0 + l] + 1, status[b0 + l], fail_step[b0 + l], select)
+                    # A member that stops returns to the end of its last whole interval.
+                    take[l], back[l], alive[l] = go, stop, not stop
+                    ph[l] = settle(go, stop, advanced_phase(ph[l], hi[l], omega[l], np.floor), kept_ph[l], ph[l],
+                                   select)
+                    last_e[l] = settle(go, stop, energy, kept_e[l], last_e[l], select)
+                    landed[l], tau[l] = interval_clock(go, lands[l], tau[l], hi[l], select)
+                    done[l] += landed[l]
+                    step[b0 + l] += landed[l]
+                    kept_ph[l] = select(landed[l], ph[l], kept_ph[l])
+                    kept_e[l] = select(landed[l], last_e[l], kept_e[l])
                 move_lanes(cur, trial, kept, acc[0], acc[S - 1], take, back, landed)
                 for l in range(L):
                     if landed[l] and done[l] % every == 0:

@@ -2,15 +2,13 @@
 (``NumpyKernel._run``) with each chunk's state kept in cache for all n substeps."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from ....physics.stability import OK
 from .combinations import combine, combine_partitioned
 from .forces import derivative_lanes, derivative_single, kinetic
-from .jit import ENTRY, advanced_phase, failure_code
+from .jit import ENTRY, advanced_phase, failure_code, select, shown_energy, verdict
 from .records import copy_members, store
 from .workspace import carve
 
@@ -39,7 +37,8 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
             combination = combine_partitioned
         else:
             combination = combine
-        Q, phase, step, status, fail_step, energy_ref, rhs_evals, _ = batch
+        Q, phase, step, status, fail_step = batch.q, batch.phase, batch.step, batch.status, batch.fail_step
+        energy_ref, rhs_evals = batch.energy_ref, batch.rhs_evals
         n_steps, h, b, forcing, every = call.n_steps, call.dt, call.b, call.forcing, call.every
         wv, wx, tc, fsal = tab.wv, tab.wx, tab.c, tab.fsal
         S = tc.shape[0]
@@ -79,26 +78,25 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                     # flag is data, not a constant: one compiled force pass serves
                     # checked and unchecked stages.)
                     forces(law, not reuse, cur, acc[0], ph, amp, net, b, forcing, lane)
-                kinetic(cur, flat_cur, kin)
+                kinetic(cur, kin)
                 for l in range(L):
+                    energy = kin[l] + pot[l]
                     if s == 0:
                         # Members stopped in an earlier call hold their last good state:
-                        # its energy is what their samples repeat (a state that is bad
-                        # from the start has none).
-                        e0 = kin[l] + pot[l]
-                        last_e[l] = e0 if math.isfinite(e0) else energy_ref[b0 + l]
+                        # its energy is what their samples repeat.
+                        last_e[l] = shown_energy(energy, energy_ref[b0 + l], select)
                     if not alive[l]:
                         continue
-                    energy = kin[l] + pot[l]
+                    # The state checked is that of substep step[b0 + l], already counted.
                     code = failure_code(energy - energy_ref[b0 + l], min_lam[l], min_area[l], call.min_stretch,
                                         call.max_growth)
-                    if code == OK:
+                    go, _, status[b0 + l], fail_step[b0 + l] = verdict(True, code, step[b0 + l], status[b0 + l],
+                                                                       fail_step[b0 + l], select)
+                    if go:
                         last_e[l] = energy
                         continue
                     alive[l] = False
                     n_alive -= 1
-                    status[b0 + l] = code
-                    fail_step[b0 + l] = step[b0 + l]
                     if s > 0:
                         # Keep the last good state: the one before the substep that broke it.
                         copy_members(cur, l, prev, l, 1)

@@ -13,16 +13,13 @@ import math
 import numpy as np
 from numba import njit
 
-from .jit import INNER, INNER_NOALIAS, spring_energy, spring_force, twice_signed_area
+from .jit import INNER, INNER_NOALIAS, mass_kinetic_energy, radial_forcing, spring_energy, spring_force, twice_signed_area
 
 
 @njit(inline="always", **INNER)
 def _radial(q, n, l, s):
     """Radial forcing s ĉ on mass n of member l."""
-    x = q[0, n, l]
-    y = q[1, n, l]
-    g = s / math.sqrt(max(x * x + y * y, 1e-300))
-    return g * x, g * y
+    return radial_forcing(q[0, n, l], q[1, n, l], s, math.sqrt)
 
 
 @njit(inline="always", **INNER)
@@ -58,8 +55,8 @@ def derivative_single(law, check, q, acc, ph, amp, net, b, forcing, lane):
     and 1/Δ too (two stores), and the stretches, energies and the fold test wait for
     it in loops of their own, so one compiled function serves both kinds of stage. No array
     written here may share memory with another argument (compiled with noalias)."""
-    ei, ej, rest, irest, fixed, corners = net
-    sin_amp, min_lam, pot, min_area, springs = lane
+    ei, ej, rest, irest, fixed, corners = net.ei, net.ej, net.rest, net.irest, net.fixed, net.corners
+    sin_amp, min_lam, pot, min_area, springs = lane.sin_amp, lane.min_lam, lane.pot, lane.min_area, lane.springs
     N = q.shape[1]
     _start(check, 1, ph, amp, forcing, lane)
     # The forcing starts the accelerations (one pass over the masses instead of a zero
@@ -116,8 +113,8 @@ def derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
 def _derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
     """The force pass of :func:`derivative_lanes`, every per-spring operation a loop over
     the L contiguous members (which vectorises); ``check`` a compile-time constant."""
-    ei, ej, rest, irest, fixed, corners = net
-    sin_amp, min_lam, pot, min_area, _ = lane
+    ei, ej, rest, irest, fixed, corners = net.ei, net.ej, net.rest, net.irest, net.fixed, net.corners
+    sin_amp, min_lam, pot, min_area = lane.sin_amp, lane.min_lam, lane.pot, lane.min_area
     _, N, L = q.shape
     _start(check, L, ph, amp, forcing, lane)
     if forcing:
@@ -158,17 +155,11 @@ def _derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
 
 
 @njit(**INNER)
-def kinetic(cur, flat_cur, kin):
+def kinetic(cur, kin):
     """Kinetic energy of every member of state cur (4, N, L) into kin (L,)."""
     _, N, L = cur.shape
     for l in range(L):
         kin[l] = 0.0
-    if L == 1:
-        flat_v = flat_cur[flat_cur.shape[0] // 2:]
-        for z in range(flat_v.shape[0]):
-            kin[0] += 0.5 * flat_v[z] * flat_v[z]
-    else:
-        for c in range(2, 4):
-            for n in range(N):
-                for l in range(L):
-                    kin[l] += 0.5 * cur[c, n, l] * cur[c, n, l]
+    for n in range(N):
+        for l in range(L):
+            kin[l] += mass_kinetic_energy(cur[2, n, l], cur[3, n, l])

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from numba.extending import register_jitable
 
-from ....physics.energy import neo_hookean_energy, spring_energy
-from ....physics.forces import spring_force
+from ....physics.energy import mass_kinetic_energy, neo_hookean_energy, spring_energy
+from ....physics.forces import radial_forcing, spring_force
 from ....physics.phase import advanced_phase, wrap_phase
-from ....physics.stability import failure_code, twice_signed_area
-from ....physics.step_control import step_factor
+from ....physics.stability import failure_code, settle, shown_energy, twice_signed_area, verdict
+from ....physics.step_control import (interval_clock, next_step, rms_error, scaled_error, step_factor, trial_step,
+                                      trial_verdict)
 
 # error_model="numpy": a zero-length spring gives inf/NaN (caught by the check) instead of
 # raising, and it keeps the division branch-free so the loops vectorise.
@@ -51,13 +52,28 @@ INNER = dict(_COMPILE, _nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=Tru
 # For functions none of whose written arrays shares memory with another argument.
 INNER_NOALIAS = dict(INNER, **_noalias_option())
 
+
+def select(condition, a, b):
+    """np.where on numbers: what the formulas of drop_env.physics take as ``where`` here
+    (numba's np.where makes arrays)."""
+    return a if condition else b
+
+
+def clip(x, low, high):
+    """np.clip on numbers, for the formulas' ``clip``."""
+    return min(max(x, low), high)
+
+
 # The formulas of drop_env.physics, callable from compiled code as they are (the Python
 # functions themselves stay untouched): numba compiles each for the numbers it is called
 # with and LLVM inlines it at the call.
-FORMULAS = (neo_hookean_energy, spring_energy, spring_force, twice_signed_area, failure_code, wrap_phase,
-            advanced_phase, step_factor)
+FORMULAS = (neo_hookean_energy, spring_energy, spring_force, radial_forcing, mass_kinetic_energy, twice_signed_area,
+            failure_code, verdict, settle, shown_energy, wrap_phase, advanced_phase, trial_step, step_factor,
+            scaled_error, rms_error, next_step, trial_verdict, interval_clock, select, clip)
 for _formula in FORMULAS:
     register_jitable(error_model=_COMPILE["error_model"], fastmath=_COMPILE["fastmath"])(_formula)
 
-__all__ = ["ENTRY", "INNER", "INNER_NOALIAS", "FORMULAS", "spring_energy", "spring_force", "twice_signed_area",
-           "failure_code", "advanced_phase", "step_factor"]
+__all__ = ["ENTRY", "INNER", "INNER_NOALIAS", "FORMULAS", "spring_energy", "spring_force", "radial_forcing",
+           "mass_kinetic_energy", "twice_signed_area", "failure_code", "verdict", "settle", "shown_energy",
+           "advanced_phase", "trial_step", "scaled_error", "rms_error", "next_step", "trial_verdict",
+           "interval_clock", "select", "clip"]
