@@ -16,7 +16,6 @@ import numpy as np
 from numba.core import event
 
 from ....physics.forces import LAW_CODES
-from ....scene import RECORDABLE
 from ...front import Kernel
 from .entries import entry_point
 from .layout import Batch, Call, Drive, Net, Records, Tableau
@@ -125,9 +124,10 @@ class NumbaKernel(Kernel):
         rest = np.array(net.rest_lengths[order], dtype=float)
         # No elements, no fold test: the loop over them is empty.
         corners = net.triangles if scene.stability.detect_folding else np.zeros((0, 3), np.int64)
-        self._net = Net(np.array(net.edges[order, 0], dtype=np.uint64), np.array(net.edges[order, 1], dtype=np.uint64),
-                        rest, 1.0 / rest, np.flatnonzero(net.fixed).astype(np.uint64),
-                        np.ascontiguousarray(corners.T, dtype=np.uint64))
+        self._net = Net(ei=np.array(net.edges[order, 0], dtype=np.uint64),
+                        ej=np.array(net.edges[order, 1], dtype=np.uint64), rest=rest, irest=1.0 / rest,
+                        fixed=np.flatnonzero(net.fixed).astype(np.uint64),
+                        corners=np.ascontiguousarray(corners.T, dtype=np.uint64))
         tab = self.tableau
         if scene.adaptive and not tab.fsal:
             raise ValueError(f"integrator {tab.name!r}: the numba kernel steps adaptively with FSAL pairs only")
@@ -137,7 +137,8 @@ class NumbaKernel(Kernel):
         wv = np.vstack([tab.a, tab.b])
         wx = np.vstack([tab.a_pos, tab.b_pos])
         err = tab.b_err if tab.adaptive else np.zeros(tab.stages)
-        self._tab = Tableau(*(np.array(t, dtype=float) for t in (wv, wx, tab.c, err)), bool(tab.fsal), exponent)
+        self._tab = Tableau(wv=np.array(wv, dtype=float), wx=np.array(wx, dtype=float), c=np.array(tab.c, dtype=float),
+                            err=np.array(err, dtype=float), fsal=bool(tab.fsal), exponent=exponent)
         self._constants = (bool(scene.adaptive), LAW_CODES[scene.damping], tab.a_x is not None)
         self._called: set[bool] = set()  # the paths (single or not) already run in this process
 
@@ -157,19 +158,22 @@ class NumbaKernel(Kernel):
         B = st.batch_size
         Q = np.ascontiguousarray(np.concatenate([st.positions, st.velocities], axis=2).transpose(2, 1, 0))
         T = n_steps // sc.record_every if record else 0
-        rec = np.array([name in record for name in RECORDABLE])
-        records = Records(rec, np.empty((T, 4, self.network.n_masses, B) if rec[0] or rec[1] else (0, 4, 0, 0)),
-                          np.empty((T, B) if rec[2] else (0, 0)), np.empty((T, B) if rec[3] else (0, 0)))
+        N = self.network.n_masses
+        shapes = {"positions": (T, 2, N, B), "velocities": (T, 2, N, B), "energy": (T, B), "phase": (T, B)}
+        # A quantity not recorded gets a buffer of no samples.
+        records = Records(**{name: np.empty(shape if name in record else (0,) + shape[1:])
+                             for name, shape in shapes.items()})
         threads = self.threads or numba.get_num_threads()
         chunk = _chunk_size(B, threads, self.chunk)
         n_chunks = -(-B // chunk)
         single = chunk == 1
         run = entry_point(*self._constants, single)
-        args = (Batch(Q, st.phase, st.step, st.status, st.fail_step, st.energy_ref, st.rhs_evals, st.step_size),
-                Drive(np.ascontiguousarray(a), np.ascontiguousarray(omega)), self._net, self._tab,
-                Call(int(n_steps), float(sc.dt), float(sc.b), bool(sc.forcing), float(sc.stability.min_stretch),
-                     float(self.energy_growth_bound), int(sc.record_every), int(chunk), float(sc.rtol),
-                     float(sc.atol)),
+        args = (Batch(q=Q, phase=st.phase, step=st.step, status=st.status, fail_step=st.fail_step,
+                      energy_ref=st.energy_ref, rhs_evals=st.rhs_evals, step_size=st.step_size),
+                Drive(amp=np.ascontiguousarray(a), omega=np.ascontiguousarray(omega)), self._net, self._tab,
+                Call(n_steps=int(n_steps), dt=float(sc.dt), b=float(sc.b), forcing=bool(sc.forcing),
+                     min_stretch=float(sc.stability.min_stretch), max_growth=float(self.energy_growth_bound),
+                     every=int(sc.record_every), chunk=int(chunk), rtol=float(sc.rtol), atol=float(sc.atol)),
                 records)
         workers = min(threads, n_chunks)
         bounds = np.linspace(0, n_chunks, workers + 1).round().astype(int)
@@ -194,11 +198,6 @@ class NumbaKernel(Kernel):
         qt = Q.transpose(2, 1, 0)  # (B, N, 4)
         st.positions[...] = qt[..., 0:2]
         st.velocities[...] = qt[..., 2:4]
-        if rec[0]:
-            record["positions"][...] = records.states[:, 0:2].transpose(3, 0, 2, 1)
-        if rec[1]:
-            record["velocities"][...] = records.states[:, 2:4].transpose(3, 0, 2, 1)
-        if rec[2]:
-            record["energy"][...] = records.energy.T
-        if rec[3]:
-            record["phase"][...] = records.phase.T
+        for name, buf in record.items():
+            # (T, 2, N, B) -> (B, T, N, 2) and (T, B) -> (B, T)
+            buf[...] = getattr(records, name).transpose(3, 0, 2, 1) if buf.ndim == 4 else getattr(records, name).T

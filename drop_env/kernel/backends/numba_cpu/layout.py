@@ -1,5 +1,7 @@
 """What the numba kernel passes between Python and its compiled code: named tuples of
-arrays and numbers (numba compiles attribute access on them to plain field reads).
+arrays and numbers (numba compiles attribute access on them to plain field reads). They
+are built by keyword and read by attribute, never by position: a field added to one
+changes no other line.
 
 A chunk of L members is held as one array of shape (4, N, L): x, y, vx, vy of every mass,
 the members contiguous, so that every per-spring operation runs over L contiguous
@@ -23,9 +25,9 @@ Tableau = namedtuple("Tableau", "wv wx c err fsal exponent")
 # One call: substeps (intervals), the step dt, b′, forcing on, the blow-up limits, the
 # record spacing, members per chunk, the adaptive tolerances.
 Call = namedtuple("Call", "n_steps dt b forcing min_stretch max_growth every chunk rtol atol")
-# What is recorded (flags for positions, velocities, energy, phase) and the buffers:
-# states (T, 4, N, B), energies and phases (T, B).
-Records = namedtuple("Records", "rec states energy phase")
+# The record buffers: positions and velocities (T, 2, N, B), energy and phase (T, B); a
+# quantity not recorded has a buffer of no samples (T = 0).
+Records = namedtuple("Records", "positions velocities energy phase")
 # What a force pass writes besides the accelerations, per member: a′ sin φ, and with the
 # check the smallest spring stretch, the potential energy and the smallest element area;
 # and, for a single member, each spring's force, d·d and 1/Δ (4, E).

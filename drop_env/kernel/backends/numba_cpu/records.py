@@ -21,14 +21,19 @@ def copy_members(dst, d0, src, s0, L):
 
 @njit(**INNER)
 def store(records, m, col, cur, l, energy, phase):
-    """Sample m of member column col: lane l of cur (4, N, L), its energy and phase."""
-    rec, states, energies, phases = records
+    """Sample m of member column col: lane l of cur (4, N, L) (x, y, vx, vy), its energy
+    and phase, each into its buffer of :class:`.layout.Records` if it is recorded (a
+    quantity not recorded has a buffer of no samples)."""
     N = cur.shape[1]
-    for c in range(4):
-        if rec[c // 2]:
+    if records.positions.shape[0] > 0:
+        for c in range(2):
             for n in range(N):
-                states[m, c, n, col] = cur[c, n, l]
-    if rec[2]:
-        energies[m, col] = energy
-    if rec[3]:
-        phases[m, col] = phase
+                records.positions[m, c, n, col] = cur[c, n, l]
+    if records.velocities.shape[0] > 0:
+        for c in range(2):
+            for n in range(N):
+                records.velocities[m, c, n, col] = cur[2 + c, n, l]
+    if records.energy.shape[0] > 0:
+        records.energy[m, col] = energy
+    if records.phase.shape[0] > 0:
+        records.phase[m, col] = phase

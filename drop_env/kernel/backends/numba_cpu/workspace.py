@@ -14,15 +14,19 @@ from numba import njit
 from .jit import INNER
 from .layout import Lanes, Work
 
-# Per-member numbers of a Work (its Lanes' four, then the driver's twelve) and flags.
-_PER_MEMBER, _FLAGS = 16, 5
+# The rows of the per-member numbers (L each) of a Work, by name: its Lanes' four, then the
+# drivers'; and the rows of its per-member flags. A new per-member number is a new name
+# here and a field of Lanes or Work; nothing else counts rows.
+(SIN_AMP, MIN_LAM, POT, MIN_AREA, PH, PREV_PH, AMP, OMEGA, SPH, KIN, LAST_E, H, HI, TAU, ERRSUM, KEPT_E,
+ PER_MEMBER) = range(17)
+ALIVE, LANDS, TAKE, BACK, LANDED, FLAGS = range(6)
 
 
 def work_buffers(S: int, N: int, L: int, E: int):
     """Flat buffers for chunks of up to L members, N masses, E springs and S stages."""
     size = 4 * N * L
-    floats = 4 * size + S * size + S * size // 2 + 4 * E + _PER_MEMBER * L
-    return np.empty(floats), np.zeros(L, np.int64), np.zeros(_FLAGS * L, np.bool_)
+    floats = 4 * size + S * size + S * size // 2 + 4 * E + PER_MEMBER * L
+    return np.empty(floats), np.zeros(L, np.int64), np.zeros(FLAGS * L, np.bool_)
 
 
 @njit(inline="always", **INNER)
@@ -45,8 +49,10 @@ def carve(floats, counts, flags, S, N, L, E):
     o += S * size // 2
     springs = floats[o:o + 4 * E].reshape((4, E))
     o += 4 * E
-    m = floats[o:o + _PER_MEMBER * L].reshape((_PER_MEMBER, L))
-    f = flags[:_FLAGS * L].reshape((_FLAGS, L))
-    return Work(cur, prev, stages, acc, trial, err, Lanes(m[0], m[1], m[2], m[3], springs),
-                m[4], m[5], m[6], m[7], m[8], m[9], m[10], f[0],
-                m[11], m[12], m[13], m[14], m[15], counts[:L], f[1], f[2], f[3], f[4])
+    m = floats[o:o + PER_MEMBER * L].reshape((PER_MEMBER, L))
+    f = flags[:FLAGS * L].reshape((FLAGS, L))
+    lane = Lanes(sin_amp=m[SIN_AMP], min_lam=m[MIN_LAM], pot=m[POT], min_area=m[MIN_AREA], springs=springs)
+    return Work(cur=cur, prev=prev, stages=stages, acc=acc, trial=trial, err=err, lane=lane,
+                ph=m[PH], prev_ph=m[PREV_PH], amp=m[AMP], omega=m[OMEGA], sph=m[SPH], kin=m[KIN], last_e=m[LAST_E],
+                alive=f[ALIVE], h=m[H], hi=m[HI], tau=m[TAU], errsum=m[ERRSUM], kept_e=m[KEPT_E], done=counts[:L],
+                lands=f[LANDS], take=f[TAKE], back=f[BACK], landed=f[LANDED])
