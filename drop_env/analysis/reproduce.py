@@ -288,8 +288,11 @@ def reproduce(out, *, quick: bool = False, progress: bool = True, cache=None, ex
                           ("1" if rmap.q[i, j] == 1 else f"{rmap.p[i, j]}/{rmap.q[i, j]}")
                           for i in range(rmap.label.shape[0]) for j in range(rmap.label.shape[1])})
 
-    text = _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt, rmap, map_seconds, hyp,
-                   counts, kinds_found, time.time() - t_start, ang, out=str(out), map_cached=map_cached)
+    results = StudyResults(plan=plan, quick=quick, tables=tables, reading=chosen_rd, chosen=chosen,
+                           case_lines=case_lines, dt_lines=dt_lines, map_dt=map_dt, rmap=rmap, map_seconds=map_seconds,
+                           hypothesis=hyp, counts=counts, kinds_found=kinds_found, seconds=time.time() - t_start,
+                           angular=ang)
+    text = _report(results, out=str(out), map_cached=map_cached)
     path = out / "REPRODUCTION.md"
     path.write_text(text)
     return path
@@ -345,39 +348,69 @@ def _findings(T, tables, chosen_rd, rmap, ang) -> list[str]:
     return out
 
 
-def _report(plan, quick, tables, chosen_rd, chosen, case_lines, dt_lines, map_dt, rmap, map_seconds, hyp, counts,
-            kinds_found, seconds, ang, *, out, map_cached: str) -> str:
+@dataclass(frozen=True)
+class StudyResults:
+    """What a run of the study found, as its report reads it.
+
+    ``tables``: (reading, case results, seconds) for every reading; ``reading`` and
+    ``chosen``: the default scene's reading and its case results; ``case_lines`` and
+    ``dt_lines``: the step-size checks of the cases and of the map, which ran at
+    ``map_dt``; ``rmap`` and ``map_seconds``: the regime map and its time; ``hypothesis``:
+    the rows of the rescaled-frequency table; ``counts`` and ``kinds_found``: the map's
+    labels and kinds; ``seconds``: the whole study's time; ``angular``: the cases under
+    the reading 'f′ angular'.
+    """
+
+    plan: Plan
+    quick: bool
+    tables: list[tuple[Reading, list[CaseResult], float]]
+    reading: Reading
+    chosen: list[CaseResult]
+    case_lines: list[str]
+    dt_lines: list[str]
+    map_dt: float
+    rmap: RegimeMap
+    map_seconds: float
+    hypothesis: list[str]
+    counts: dict[str, int]
+    kinds_found: list[str]
+    seconds: float
+    angular: list[CaseResult] | None
+
+
+def _report(r: StudyResults, *, out, map_cached: str) -> str:
     """The report; ``map_cached`` is "no", "partly" or "yes" (the map's chunks read back)."""
     T = _templates()
+    plan, rmap, chosen = r.plan, r.rmap, r.chosen
     map_note = {"no": T["map-fresh"], "partly": T["map-partly-cached"], "yes": T["map-cached"]}[map_cached]
-    L = [T["header"].format(out=out, quick_flag=" --quick" if quick else "", quick_note=T["quick"] if quick else "",
-                            minutes=seconds / 60,
-                            map_note=map_note.format(minutes=map_seconds / 60), transient=plan.transient,
+    L = [T["header"].format(out=out, quick_flag=" --quick" if r.quick else "",
+                            quick_note=T["quick"] if r.quick else "", minutes=r.seconds / 60,
+                            map_note=map_note.format(minutes=r.map_seconds / 60), transient=plan.transient,
                             window=plan.window, case_dt=plan.case_dt), "", "## Summary\n"]
-    L += _findings(T, tables, chosen_rd, rmap, ang)
+    L += _findings(T, r.tables, r.reading, rmap, r.angular)
     L += ["", T["readings"]]
-    for rd, res, sec in tables:
+    for rd, res, sec in r.tables:
         ok, alive = _score(res)
         L.append(f"| {rd.name} | {rd.says} | {ok}/{len(res)} | {len(res) - alive} | {sec:.0f} s |")
     L.append("")
-    for rd, res, _ in tables:
+    for rd, res, _ in r.tables:
         L += [f"### {rd.name}: {rd.says}\n", _table(res), ""]
     ok, _ = _score(chosen)
-    L += [T["default-scene"].format(name=chosen_rd.name, says=chosen_rd.says, agree=ok, cases=len(chosen)) + "\n"]
-    base_rd = tables[0][0]
-    if chosen_rd.scene == base_rd.scene and chosen_rd.name != base_rd.name:
-        L += [T["default-scene-is-base"].format(name=chosen_rd.name, agree=ok, cases=len(chosen)) + "\n"]
+    L += [T["default-scene"].format(name=r.reading.name, says=r.reading.says, agree=ok, cases=len(chosen)) + "\n"]
+    base_rd = r.tables[0][0]
+    if r.reading.scene == base_rd.scene and r.reading.name != base_rd.name:
+        L += [T["default-scene-is-base"].format(name=r.reading.name, agree=ok, cases=len(chosen)) + "\n"]
     L += [T["step-sizes"].format(case_dt=plan.case_dt) + "\n"]
-    L += [f"- {line}" for line in case_lines]
+    L += [f"- {line}" for line in r.case_lines]
     L += ["\n" + T["step-sizes-map"] + "\n"]
-    L += [f"- {line}" for line in dt_lines]
-    L += ["\n" + T["step-sizes-chosen"].format(map_dt=map_dt) + "\n"]
+    L += [f"- {line}" for line in r.dt_lines]
+    L += ["\n" + T["step-sizes-chosen"].format(map_dt=r.map_dt) + "\n"]
     a, f = rmap.sweep.a_values, rmap.sweep.f_values
     L += [T["regime-map"].format(na=a.size, nf=f.size, a0=a[0], a1=a[-1], f0=f[0], f1=f[-1],
                                  transient=rmap.sweep.transient, window=rmap.sweep.window,
-                                 perturbation=rmap.sweep.perturbation, minutes=map_seconds / 60,
-                                 counts=", ".join(f"{k}: {v}" for k, v in counts.items()),
-                                 kinds=", ".join(f"`{k}`" for k in kinds_found)) + "\n"]
-    L += [T["hypothesis"].format(transient=rmap.sweep.transient) + "\n", "\n".join(hyp), ""]
+                                 perturbation=rmap.sweep.perturbation, minutes=r.map_seconds / 60,
+                                 counts=", ".join(f"{k}: {v}" for k, v in r.counts.items()),
+                                 kinds=", ".join(f"`{k}`" for k in r.kinds_found)) + "\n"]
+    L += [T["hypothesis"].format(transient=rmap.sweep.transient) + "\n", "\n".join(r.hypothesis), ""]
     L += [T["figures"] + "\n"]
     return "\n".join(L) + "\n"
