@@ -158,6 +158,13 @@ def _derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
 def kinetic(cur, kin):
     """Kinetic energy of every member of state cur (4, N, L) into kin (L,)."""
     _, N, L = cur.shape
+    if L == 1:
+        # A sum in a register: kin may share memory with cur as far as numba knows.
+        total = 0.0
+        for n in range(N):
+            total += mass_kinetic_energy(cur[2, n, 0], cur[3, n, 0])
+        kin[0] = total
+        return
     for l in range(L):
         kin[l] = 0.0
     for n in range(N):
