@@ -234,8 +234,9 @@ def test_float32_error_against_float64_is_measured_and_bounded(measured):
 
 
 def test_step_control_twins_equal_the_numpy_originals():
-    # The torch step factor and error norm are the numpy ones rewritten for device
-    # tensors (the numpy ones cannot take CUDA tensors): the same numbers.
+    # The torch step factor and error norm run the formulas of physics.step_control with
+    # torch's clamp, maximum, sqrt and where (numpy's cannot take CUDA tensors), on
+    # batch-last tensors: the same numbers as numpy's.
     err = np.array([0.0, 1e-12, 0.3, 1.0, 2.0, 1e6, np.inf])
     for exponent in (0.2, 1 / 3):
         with np.errstate(divide="ignore"):  # err = 0: numpy says so; the factor is FAC_MAX
