@@ -1,9 +1,11 @@
 """How the numba kernel is compiled, and the model's formulas made callable from it.
 
 The formulas themselves live in :mod:`drop_env.physics` as plain arithmetic; here they
-are only registered with numba. Each is a small function of its own that LLVM inlines
-where it is called (numba links the callee into the caller's module before optimising
-it), so a spring's force is vectorised over members as if it were written in the loop.
+are only registered with numba, with the scalar ``select`` and ``clip`` that those taking
+a ``where`` or ``clip`` are given here. Each is a small function of its own that LLVM
+inlines where it is called (numba links the callee into the caller's module before
+optimising it), so a spring's force is vectorised over members as if it were written in
+the loop.
 """
 from __future__ import annotations
 
