@@ -1,24 +1,44 @@
-# Set-up and the two jobs the README opens with. The CPU build of torch is pinned
-# first so that no later requirement pulls a multi-GB CUDA build.
+# Set-up and the two jobs the README opens with. torch is installed first, on its own
+# line, so that the build is the one you choose (TORCH) and no later requirement pulls
+# another: `make train TORCH="torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu"`
+# for the CPU build where pip's default index would give the CUDA one (README, Set-up).
 PY ?= python3
 VENV ?= .venv
+TORCH ?= torch==2.13.0
 BIN := $(VENV)/bin
-# Written after a successful install: the install runs again only when pyproject.toml
-# is newer than it (or the venv is new), not on every `make test`.
-STAMP := $(VENV)/.installed
+# Written after a successful install: an install runs again only when pyproject.toml is
+# newer than its stamp (or the venv is new), not on every `make train` or `make test`.
+# `make train` needs the rl extra only; `make test` adds the rest of dev (video, zoo, ray).
+RL_STAMP := $(VENV)/.installed-rl
+DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: install train simulate test bench clean
+# One step of the default env, single and batched (64 members: the chunked path on up to
+# 16 cores), so numba compiles both kernel paths now and caches them; train.py then
+# loads them instead of compiling.
+WARM := import gymnasium as gym, drop_env; \
+e = gym.make("drop_env/DropPolygon-v1"); e.reset(seed=0); e.step(e.action_space.sample()); \
+v = gym.make_vec("drop_env/DropPolygon-v1", num_envs=64, vectorization_mode="vector_entry_point"); \
+v.reset(seed=0); v.step(v.action_space.sample())
+
+.PHONY: install install-dev train simulate test bench clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install torch==2.13.0
+$(RL_STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install $(TORCH)
+	$(BIN)/pip install -e ".[rl]"
+	$(BIN)/python -c '$(WARM)'
+	touch $@
+
+$(DEV_STAMP): $(RL_STAMP)
 	$(BIN)/pip install -e ".[dev]"
 	touch $@
 
-install: $(STAMP)
+install: $(RL_STAMP)
+
+install-dev: $(DEV_STAMP)
 
 train: install
 	$(BIN)/python train.py
@@ -26,7 +46,7 @@ train: install
 simulate: install
 	$(BIN)/python -m drop_env simulate --a 4.8 --f 1.38 --t 100 --out runs/simulate
 
-test: install
+test: install-dev
 	$(BIN)/python -m pytest -q
 
 bench: install
