@@ -4,9 +4,11 @@ A batch member whose state stops being trustworthy is stopped at the substep whe
 that is first seen; it keeps its last good state and reports the step and the reason.
 
 Folding. A spring network can turn inside out without any spring failing: under slow
-strong forcing (below roughly f′ ≈ 0.3 + 0.04 a′ for the default network) masses of a
-ring pass each other and a triangle of springs inverts, and it stays inverted. That is a
-failure of the model, not a polygon of the drop, so it stops the member like a blow-up.
+strong forcing (for the default network, below an edge measured per a′ that rises from
+f′ = 0.28 at a′ = 0.25 to 0.52 at 2 and 0.61 at 8, not a straight line: docs/TONGUES.md,
+Folding) masses of a ring pass each other and a triangle of springs inverts, and it
+stays inverted. That is a failure of the model, not a polygon of the drop, so it stops
+the member like a blow-up.
 The elements watched are :attr:`drop_env.Network.triangles`: the triangular faces of
 the network at its lattice positions, and for a ring side with no face inside it (sparse
 or custom networks) the sector it spans with the centre, so that every ring keeps its
