@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import yaml
 
-from agents import baselines
-from agents.env_factory import UserError, check_env_id, parse_env_kwargs
-from agents.evaluate import evaluate, iqm, main as evaluate_main, run_episodes, summarize
-from agents.hyperparams import DEFAULT_FILE, PPOConfig
+from agents.policies import baselines
+from agents.evaluation.env_factory import UserError, check_env_id, parse_env_kwargs
+from agents.evaluation.evaluate import evaluate, iqm, main as evaluate_main, run_episodes, summarize
+from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
 
 # Short episodes: 10 control intervals of 0.1 (100 substeps, a multiple of both tasks'
 # sample_every), so a baseline's whole evaluation is a few thousand substeps per member;
@@ -172,8 +172,8 @@ def test_agents_take_numpy_numbers():
 def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
     """docs/BASELINES.md's prose comes from agents/results_report.md: every section of it
     renders from a cache of runs (synthetic numbers here)."""
-    from agents import results as R
-    from agents.ppo import write_episodes
+    from agents.studies import v0 as R
+    from agents.training.ppo import write_episodes
 
     monkeypatch.setattr(R, "FIGURES", tmp_path / "figures")
     cache = tmp_path / "cache"

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import baselines as B
-from agents.evaluate import evaluate
-from agents.goals import decode_goal, goal_of
-from agents.openloop import optimise
-from agents import time_to_target as ttt
+from agents.policies import baselines as B
+from agents.evaluation.evaluate import evaluate
+from agents.evaluation.goals import decode_goal, goal_of
+from agents.policies.openloop import optimise
+from agents.evaluation import time_to_target as ttt
 from fake_shape import GOALS, SPOT, SWITCH_AT, register_fake
 
 FAKE = register_fake()

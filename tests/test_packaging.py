@@ -1,6 +1,6 @@
 """What ships and how it installs: the wheel carries the files the code reads at run time,
 `make test` installs again only when pyproject.toml changed, and rl-baselines3-zoo trains
-on the registered ids with agents/hyperparams.yml."""
+on the registered ids with agents/training/hyperparams.yml."""
 from __future__ import annotations
 
 import os
@@ -27,7 +27,7 @@ def test_wheel_carries_the_package_data(tmp_path):
     assert "deprecated" not in proc.stderr  # e.g. project.license as a table
     (wheel,) = (tmp_path / "dist").glob("drop_env-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for data in ("agents/hyperparams.yml", "agents/results_report.md", "agents/results_notes.md",
+    for data in ("agents/training/hyperparams.yml", "agents/studies/results_report.md", "agents/studies/results_notes.md",
                  "drop_env/analysis/reproduce_report.md"):
         assert data in names, data
 
@@ -58,7 +58,7 @@ def test_make_installs_only_when_pyproject_changes(tmp_path):
 def test_rl_zoo3_trains_on_the_registered_ids(tmp_path):
     pytest.importorskip("rl_zoo3", reason="the zoo extra (pip install 'drop_env[zoo]') is not installed")
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--gym-packages", "drop_env", "--env", "drop_env/DropLocking-v0",
-           "-conf", str(ROOT / "agents" / "hyperparams.yml"), "-n", "64", "--eval-freq", "-1", "--seed", "0",
+           "-conf", str(ROOT / "agents" / "training" / "hyperparams.yml"), "-n", "64", "--eval-freq", "-1", "--seed", "0",
            "-params", "n_envs:2", "n_steps:32", "batch_size:32", "n_epochs:1",
            "--env-kwargs", "control_interval:0.1", "--log-folder", str(tmp_path)]
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)

@@ -132,7 +132,7 @@ def test_a_task_runs_as_many_numba_threads_as_it_has_cpus(cluster, cpus):
 def test_drop_env_agents_and_a_local_sweep_never_import_ray(tmp_path):
     code = textwrap.dedent(f"""
         import sys
-        import drop_env, agents, agents.results, agents.tune, drop_env.cli
+        import drop_env, agents, agents.studies.v0, agents.training.search.ray_executor, drop_env.cli
         from drop_env import Scene
         from drop_env.analysis.regime_map import Sweep, sweep_regimes
         from drop_env.analysis.case_runs import run_cases
@@ -161,8 +161,8 @@ TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 192, "n_steps": 16, "
 def test_a_tune_run_of_two_variants_by_two_seeds_lands_in_the_results(cluster, tmp_path):
     import yaml
 
-    from agents.ppo import load_policy, read_episodes
-    from agents.tune import Setup, tune_ppo
+    from agents.training.ppo import load_policy, read_episodes
+    from agents.training.search.ray_executor import Setup, tune_ppo
 
     config = tmp_path / "tiny.yml"
     config.write_text(yaml.safe_dump({ENV: TINY}))
@@ -197,7 +197,7 @@ def test_a_tune_run_of_two_variants_by_two_seeds_lands_in_the_results(cluster, t
     ("batch_size: {choice: [64, 100000]}", "batch_size = 100000 .* exceeds a rollout"),
 ])
 def test_a_bad_search_space_is_a_message_naming_it(tmp_path, capsys, space, message):
-    from agents.tune import main
+    from agents.training.search.ray_executor import main
 
     path = tmp_path / "space.yml"
     path.write_text(space)

@@ -62,7 +62,7 @@ def test_quick_report_is_marked_and_every_section_renders():
 def _v1_data(env_id="drop_env/DropShape-v1"):
     import json
 
-    from agents import results_v1 as V
+    from agents.studies import v1 as V
 
     rng = np.random.default_rng(0)
     plan = V.Plan(ids=(env_id,), seeds=2, episodes=4)
@@ -100,7 +100,7 @@ def _v1_data(env_id="drop_env/DropShape-v1"):
 def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
     import json
 
-    from agents import report_v1
+    from agents.studies import report_v1
 
     data = _v1_data()
     (tmp_path / "DropShape-v1.json").write_text(json.dumps(data))
@@ -137,7 +137,7 @@ def test_v1_report_renders_every_section_and_its_verdicts(tmp_path):
 def test_v1_part_and_v0_history_are_rewritten_separately(tmp_path):
     import json
 
-    from agents import report_v1
+    from agents.studies import report_v1
 
     doc = tmp_path / "BASELINES.md"
     doc.write_text("# v0 study\n\nold numbers\n")
@@ -153,7 +153,7 @@ def test_v1_part_and_v0_history_are_rewritten_separately(tmp_path):
 def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
     import argparse
 
-    from agents import results_v1 as V
+    from agents.studies import v1 as V
 
     p = argparse.ArgumentParser()
     p.add_argument("--set")
@@ -185,7 +185,7 @@ def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
 def test_task_runner_waits_for_what_a_task_needs_and_reports_failures(tmp_path):
     import sys
 
-    from agents.results_v1 import Task, run_tasks
+    from agents.studies.v1 import Task, run_tasks
 
     mark = tmp_path / "order"
     py = lambda code: [sys.executable, "-c", code]  # noqa: E731
@@ -203,7 +203,7 @@ def test_task_runner_stops_on_sigterm_and_stops_its_tasks(tmp_path):
     import threading
     import time
 
-    from agents.results_v1 import Task, run_tasks
+    from agents.studies.v1 import Task, run_tasks
 
     mark = tmp_path / "second"
     slow = [sys.executable, "-c", "import time; time.sleep(30)"]
@@ -216,7 +216,7 @@ def test_task_runner_stops_on_sigterm_and_stops_its_tasks(tmp_path):
 
 
 def test_a_cached_result_is_recomputed_when_its_settings_change(tmp_path):
-    from agents.results_v1 import cached
+    from agents.studies.v1 import cached
 
     calls = []
     compute = lambda: calls.append(1) or {"value": len(calls)}  # noqa: E731

@@ -15,8 +15,9 @@ sys.path.insert(0, str(ROOT))
 
 import goal_env  # noqa: E402
 
-from agents import ppo, search  # noqa: E402
-from agents.validation import read_rows  # noqa: E402
+from agents.training import ppo  # noqa: E402
+from agents.training.search import optuna_executor as search  # noqa: E402
+from agents.training.validation import read_rows  # noqa: E402
 
 GOAL = goal_env.register()
 TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 128, "n_steps": 16, "batch_size": 32, "n_epochs": 1,

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import stats
+from agents.evaluation import stats
 
 
 def test_iqm_of_a_known_array():

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agents import time_to_target as ttt
+from agents.evaluation import time_to_target as ttt
 
 SCORES = [0.1, 0.6, 0.4, 0.6, 0.7, 0.2]
 

@@ -16,10 +16,10 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # train.py is a top-level script, not a package module
 
-import train  # noqa: E402
+from agents.training import train  # noqa: E402
 
-from agents import ppo  # noqa: E402
-from agents.evaluate import evaluate  # noqa: E402
+from agents.training import ppo  # noqa: E402
+from agents.evaluation.evaluate import evaluate  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 # 4 members x 16 steps = 64 env steps a rollout; each step is 0.1 time units (100

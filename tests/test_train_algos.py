@@ -16,12 +16,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import goal_env  # noqa: E402
-import train  # noqa: E402
+from agents.training import train  # noqa: E402
 
-from agents import ppo  # noqa: E402
-from agents.evaluate import evaluate  # noqa: E402
-from agents.hyperparams import DEFAULT_FILE, PPOConfig, block_keys  # noqa: E402
-from agents.validation import read_rows  # noqa: E402
+from agents.training import ppo  # noqa: E402
+from agents.evaluation.evaluate import evaluate  # noqa: E402
+from agents.training.hyperparams import DEFAULT_FILE, PPOConfig, block_keys  # noqa: E402
+from agents.training.validation import read_rows  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 GOAL = goal_env.register()
@@ -199,7 +199,7 @@ def test_unknown_algo_exits_2(capsys):
 
 
 def test_v1_blocks_and_the_default_env():
-    from agents.env_factory import DEFAULT_ENV
+    from agents.evaluation.env_factory import DEFAULT_ENV
 
     assert DEFAULT_ENV == "drop_env/DropPolygon-v1"
     for algo, policy in (("ppo", "MultiInputPolicy"), ("recurrent-ppo", "MultiInputLstmPolicy")):

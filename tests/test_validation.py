@@ -15,10 +15,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import goal_env  # noqa: E402
-import train  # noqa: E402
+from agents.training import train  # noqa: E402
 
-from agents import constant_reference, ppo, validation  # noqa: E402
-from agents.evaluate import EVAL_SEED  # noqa: E402
+from agents.policies import constant_reference  # noqa: E402
+from agents.training import ppo, validation  # noqa: E402
+from agents.evaluation.evaluate import EVAL_SEED  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 GOAL = goal_env.register()
@@ -161,12 +162,12 @@ def test_task_scalars_reach_tensorboard(tmp_path):
 def test_best_constant_is_computed_once_then_read_from_the_cache(tmp_path, monkeypatch):
     ref = constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, na=2, nf=2)
     assert ref["episodes"] == 2 and len(ref["returns"][0]) == 2 and -1 <= ref["action"][0] <= 1
-    import agents.baselines
+    import agents.policies.baselines
 
     def fail(*a, **k):
         raise AssertionError("the grid ran again")
 
-    monkeypatch.setattr(agents.baselines, "grid_search_constant", fail)
+    monkeypatch.setattr(agents.policies.baselines, "grid_search_constant", fail)
     assert constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, na=2, nf=2) == ref
     assert [p.name for p in tmp_path.iterdir()] == [constant_reference.cache_path(ENV, DROP_KWARGS, 2, tmp_path, 2, 2).name]
     # other settings, another entry

@@ -120,7 +120,7 @@ def grid_search_constant(env_id: str, env_kwargs: dict | None = None, na: int = 
     """Hold each of na × nf actions spanning the action box for one episode, all cells as
     members of one vector env seeded ``seed`` (training seeds: the evaluation seeds stay
     unseen), and return the cell of the highest return."""
-    from .rollouts import run_episodes
+    from agents.evaluation.rollouts import run_episodes
 
     na, nf = integer("na", na, low=1, hint="grid points over a′"), integer("nf", nf, low=1, hint="grid points over f′")
     ua, uf = np.meshgrid(np.linspace(-1, 1, na), np.linspace(-1, 1, nf), indexing="ij")
@@ -248,7 +248,7 @@ class SchedulePolicy:
         self._which = np.zeros(n, np.int64) if self.which is None else np.asarray(self.which, np.int64)
         if self._which.shape != (n,) or self._which.max() >= len(self.table):
             raise ValueError(f"which must give one of {len(self.table)} candidates to each of the {n} members")
-        from .goals import env_goals
+        from agents.evaluation.goals import env_goals
 
         self._goal = None
         self._since = np.zeros(n, np.int64)
@@ -262,7 +262,7 @@ class SchedulePolicy:
         return np.argmin(np.abs(goal[:, None] - known[None, :]), axis=1)
 
     def act(self, obs, info) -> np.ndarray:
-        from .goals import goal_of
+        from agents.evaluation.goals import goal_of
 
         goal = goal_of(obs, info, self._n, self._labels)
         if self._goal is None:  # the first step after the reset
@@ -302,7 +302,7 @@ def grid_evaluate(env_id: str, env_kwargs: dict | None = None, na: int = 7, nf: 
     """Hold each of na × nf actions spanning the action box on the same ``episodes``
     training episodes (seeds ``seed`` .., far from the test seeds), all na·nf·episodes
     members in ONE vector env."""
-    from .rollouts import run_episodes
+    from agents.evaluation.rollouts import run_episodes
 
     na, nf = integer("na", na, low=1, hint="grid points over a′"), integer("nf", nf, low=1, hint="grid points over f′")
     m = integer("episodes", episodes, low=1, hint="training episodes per cell")
@@ -353,7 +353,7 @@ class QuenchController:
         self._table = np.array([self.actions[g] for g in self._goals], np.float32)
 
     def start(self, n: int, env=None) -> None:
-        from .goals import env_goals
+        from agents.evaluation.goals import env_goals
 
         self._n, self._labels = n, env_goals(env) if env is not None else None
         self._goal = None
@@ -363,7 +363,7 @@ class QuenchController:
         self._stall = np.zeros(n, np.int64)
 
     def act(self, obs, info) -> np.ndarray:
-        from .goals import goal_of
+        from agents.evaluation.goals import goal_of
 
         goal = goal_of(obs, info, self._n, self._labels)
         new = np.ones(self._n, bool) if self._goal is None else goal != self._goal

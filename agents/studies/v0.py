@@ -26,9 +26,9 @@ from pathlib import Path
 
 import yaml
 
-from .hyperparams import DEFAULT_FILE
+from agents.training.hyperparams import DEFAULT_FILE
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "BASELINES.md"
 FIGURES = ROOT / "docs" / "figures"
 NOTES = Path(__file__).with_name("results_notes.md")  # the hand-written discussion, appended
@@ -75,7 +75,7 @@ def train_run(run_dir: Path, env_id: str, seed: int, timesteps: int | None, epis
     """A train.py run in a subprocess (its own process: wall time as a user sees it)."""
     if (run_dir / "train.json").exists():
         return json.loads((run_dir / "train.json").read_text())
-    cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress"]
+    cmd = [sys.executable, "-m", "agents.training.train", "--no-progress"]
     if (run_dir / "config.yaml").exists():
         cmd += ["--resume", str(run_dir)]
     else:
@@ -89,9 +89,9 @@ def train_run(run_dir: Path, env_id: str, seed: int, timesteps: int | None, epis
 
 
 def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep: bool) -> None:
-    from . import baselines
-    from .evaluate import evaluate
-    from .ppo import load_policy
+    from agents.policies import baselines
+    from agents.evaluation.evaluate import evaluate
+    from agents.training.ppo import load_policy
 
     for env_id in IDS:
         d = cache / short(env_id)
@@ -143,7 +143,7 @@ def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep
 def selected_variant(cache: Path, env_id: str) -> str | None:
     """The sweep variant with the highest training return over the last 20 % of steps
     (chosen on training, not on the evaluation episodes); None when the default is best."""
-    from .ppo import read_episodes
+    from agents.training.ppo import read_episodes
 
     d, sd = cache / short(env_id), cache / "sweep" / short(env_id)
     if not (d / "ppo-s0" / "episodes.csv").exists():
@@ -164,8 +164,8 @@ def tuned_dirs(cache: Path, env_id: str, variant: str, seeds: int) -> list[Path]
 
 def tuned_runs(cache: Path, seeds: int, timesteps: int, episodes: int) -> None:
     """The selected variant of each id over all seeds, scored like the default."""
-    from .evaluate import evaluate
-    from .ppo import load_policy
+    from agents.evaluation.evaluate import evaluate
+    from agents.training.ppo import load_policy
 
     for env_id in IDS:
         variant = selected_variant(cache, env_id)
@@ -183,7 +183,7 @@ def tuned_runs(cache: Path, seeds: int, timesteps: int, episodes: int) -> None:
 
 
 def _grid(env_id: str) -> dict:
-    from .baselines import grid_search_constant
+    from agents.policies.baselines import grid_search_constant
 
     g = grid_search_constant(env_id, progress=True)
     return {"a": g.a.tolist(), "f": g.f.tolist(), "returns": g.returns.tolist(), "best_a": g.best_a,
@@ -195,8 +195,8 @@ def _onset(env_id: str, action) -> dict:
     action: how long the response takes to earn anything after the forcing switches on."""
     import numpy as np
 
-    from .env_factory import make_eval_env
-    from .evaluate import EVAL_SEED
+    from agents.evaluation.env_factory import make_eval_env
+    from agents.evaluation.evaluate import EVAL_SEED
 
     env = make_eval_env(env_id, 1, {})
     env.reset(seed=EVAL_SEED)
@@ -240,8 +240,8 @@ def _templates() -> dict[str, str]:
 
 
 def report(cache: Path, seeds: int) -> str:
-    from .curves import plot_runs
-    from .ppo import read_episodes
+    from agents.training.curves import plot_runs
+    from agents.training.ppo import read_episodes
 
     T = _templates()
     FIGURES.mkdir(parents=True, exist_ok=True)
@@ -312,9 +312,9 @@ def _spread(trains: list[dict]) -> dict:
 
 
 def _sweep_section(cache: Path, env_id: str, T: dict[str, str]) -> list[str]:
-    from .curves import plot_runs
-    from .evaluate import summarize
-    from .ppo import read_episodes
+    from agents.training.curves import plot_runs
+    from agents.evaluation.evaluate import summarize
+    from agents.training.ppo import read_episodes
 
     d, sd = cache / short(env_id), cache / "sweep" / short(env_id)
     rows = []
@@ -355,7 +355,7 @@ def main(argv=None) -> int:
     p.add_argument("--no-sweep", action="store_true", help="skip the tuning sweep (v0)")
     p.add_argument("--report-only", action="store_true", help="only rewrite docs/BASELINES.md from the cache")
     p.add_argument("--notes", default=str(NOTES), help="a markdown file appended to the report (the discussion, v0)")
-    from . import results_v1
+    from agents.studies import v1 as results_v1
 
     results_v1.add_arguments(p)
     args = p.parse_args(argv)
@@ -363,7 +363,7 @@ def main(argv=None) -> int:
         args.cache = args.cache or str(ROOT / "runs" / "results" / "v1")
         args.seeds = 5 if args.seeds is None else args.seeds
         return results_v1.main(args)
-    from .report_v1 import V0_MARKER, split
+    from agents.studies.report_v1 import V0_MARKER, split
 
     cache = Path(args.cache or ROOT / "runs" / "results")
     seeds = 3 if args.seeds is None else args.seeds

@@ -34,7 +34,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "docs" / "data" / "baselines"
 IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
 LEARNERS = ("ppo", "recurrent-ppo")
@@ -138,9 +138,9 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
     """Grid, constants, oracle, CMA-ES schedule and random, each scored on the test episodes."""
     import numpy as np
 
-    from . import baselines as B
-    from .evaluate import evaluate
-    from .openloop import optimise
+    from agents.policies import baselines as B
+    from agents.evaluation.evaluate import evaluate
+    from agents.policies.openloop import optimise
 
     d = plan.folder / short(env_id)
     kw = plan.env_kwargs
@@ -189,7 +189,7 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
 
     def quench():
         # its patience (steps before it gives up on a constant) chosen on training episodes
-        from .rollouts import run_episodes
+        from agents.evaluation.rollouts import run_episodes
 
         scores = {p: float(np.mean(run_episodes(env_id, B.QuenchController(per_goal, patience=p), QUENCH_EPISODES,
                                                 0, kw).returns)) for p in QUENCH_PATIENCE}
@@ -207,7 +207,7 @@ def train_supports_algo() -> bool:
     import dataclasses
 
     sys.path.insert(0, str(ROOT))
-    import train
+    from agents.training import train
 
     return any(f.name == "algo" for f in dataclasses.fields(train.Args))
 
@@ -221,7 +221,7 @@ def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | 
     d = run_dir(plan, env_id, algo, seed)
     if (d / "train.json").exists():
         return None
-    cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress"]
+    cmd = [sys.executable, "-m", "agents.training.train", "--no-progress"]
     if (d / "config.yaml").exists():
         return cmd + ["--resume", str(d), "--timesteps", str(plan.budget(algo))]
     # the study scores every run itself; a train.py with --algo may skip its own test evaluation
@@ -235,8 +235,8 @@ def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | 
 
 
 def evaluate_learner(plan: Plan, env_id: str, algo: str, progress: bool = True) -> None:
-    from .evaluate import evaluate
-    from .ppo import load_policy
+    from agents.evaluation.evaluate import evaluate
+    from agents.training.ppo import load_policy
 
     dirs = [run_dir(plan, env_id, algo, s) for s in range(plan.seeds)]
     models = [x / "best" if (x / "best" / "model.zip").exists() else x for x in dirs]
@@ -261,7 +261,7 @@ class Task:
 
 def tasks(plan: Plan) -> list[Task]:
     """Every unit of work of the plan: a subprocess each, with what it waits for."""
-    me = [sys.executable, "-m", "agents.results", *plan.argv()]
+    me = [sys.executable, "-m", "agents.studies.v0", *plan.argv()]
     out = [Task(f"baselines {short(i)}", me + ["--task", f"baselines:{i}"]) for i in plan.ids]
     learners = [a for a in plan.learners if a == "ppo" or train_supports_algo()]
     for a in set(plan.learners) - set(learners):
@@ -375,7 +375,7 @@ def machine(load_at_start: float | None = None) -> dict:
 
 def collect(plan: Plan, env_id: str, load_at_start: float | None = None) -> dict:
     """Everything the report of ``env_id`` shows, from the cache, as one JSON-able dict."""
-    from .ppo import read_episodes
+    from agents.training.ppo import read_episodes
 
     d = plan.folder / short(env_id)
     policies = {}
@@ -417,7 +417,7 @@ def collect(plan: Plan, env_id: str, load_at_start: float | None = None) -> dict
 
 def binned_curves(runs: list[list[dict]], bins: int = CURVE_BINS) -> dict:
     """Each run's mean training return in ``bins`` equal bins of env steps (None: no episode)."""
-    from .curves import binned
+    from agents.training.curves import binned
     import numpy as np
 
     t_max = max((e["timesteps"] for run in runs for e in run), default=1)
@@ -436,8 +436,8 @@ def estimate(plan: Plan, probe_steps: int = 10, probe_rollouts: int = 1) -> dict
 
     import numpy as np  # noqa: F401
 
-    from . import baselines as B
-    from .rollouts import run_episodes
+    from agents.policies import baselines as B
+    from agents.evaluation.rollouts import run_episodes
 
     out = {}
     learners = [a for a in plan.learners if a == "ppo" or train_supports_algo()]
@@ -462,7 +462,7 @@ def estimate(plan: Plan, probe_steps: int = 10, probe_rollouts: int = 1) -> dict
         train_rate, startup = {}, {}
         for algo in learners:
             with tempfile.TemporaryDirectory() as tmp:
-                cmd = [sys.executable, str(ROOT / "train.py"), "--no-progress", "--env", env_id, "--out", tmp + "/r",
+                cmd = [sys.executable, "-m", "agents.training.train", "--no-progress", "--env", env_id, "--out", tmp + "/r",
                        "--timesteps", str(probe_rollouts * 2048), "--eval-episodes", "1"]
                 cmd += ["--env-kwargs", json.dumps(plan.env_kwargs)] if plan.env_kwargs else []
                 cmd += ["--algo", algo] if algo != "ppo" else []
@@ -480,7 +480,7 @@ def estimate(plan: Plan, probe_steps: int = 10, probe_rollouts: int = 1) -> dict
 
 # -- the command ------------------------------------------------------------------------
 def plan_from_args(args) -> Plan:
-    from .env_factory import UserError, parse_env_kwargs
+    from agents.evaluation.env_factory import UserError, parse_env_kwargs
 
     try:
         na, nf = (int(v) for v in args.grid.lower().split("x"))
@@ -535,8 +535,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args) -> int:
-    from .env_factory import UserError
-    from . import report_v1
+    from agents.evaluation.env_factory import UserError
+    from agents.studies import report_v1
 
     try:
         plan = plan_from_args(args)

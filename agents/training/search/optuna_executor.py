@@ -32,8 +32,8 @@ from pathlib import Path
 
 import yaml
 
-from .env_factory import UserError, check_env_id
-from .hyperparams import ALGOS, DEFAULT_FILE, PPOConfig, block_keys
+from agents.evaluation.env_factory import UserError, check_env_id
+from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig, block_keys
 
 OUT = Path("runs/results/search")
 # name: (kind, arguments); kinds: log (log-uniform float), float (uniform), choice
@@ -83,9 +83,9 @@ def _sampler(seed: int, number: int, trials: int):
 def _train(env_id: str, algo: str, hp: dict, run_dir: Path, timesteps: int, seed: int, val_episodes: int,
            progress: bool) -> dict:
     """Train (or resume) the trial's run; its train.json and validation rows."""
-    import train
+    from agents.training import train
 
-    from .validation import VALIDATION_CSV, read_rows
+    from agents.training.validation import VALIDATION_CSV, read_rows
 
     run_dir.parent.mkdir(parents=True, exist_ok=True)
     config = run_dir.parent / f"{run_dir.name}.yml"
@@ -171,7 +171,7 @@ def run_search(env_id: str, algo: str, trials: int, timesteps: int, seed: int = 
 def summarize(study, base: PPOConfig, setup: dict, trials_dir: Path) -> dict:
     from optuna.trial import TrialState
 
-    from .validation import VALIDATION_CSV, read_rows
+    from agents.training.validation import VALIDATION_CSV, read_rows
 
     rows = []
     for t in study.get_trials(deepcopy=False):

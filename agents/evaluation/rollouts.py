@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .env_factory import make_eval_env
+from agents.evaluation.env_factory import make_eval_env
 
 # The info key of the task score that time to target reads, first present wins: the
 # goal-conditioned share of the current target, the lock score, the polygon share; any

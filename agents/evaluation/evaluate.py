@@ -23,8 +23,8 @@ import sys
 
 import numpy as np
 
-from .env_factory import DEFAULT_ENV, UserError, parse_env_kwargs
-from .rollouts import Episodes, run_episodes  # noqa: F401  (part of this module's API)
+from agents.evaluation.env_factory import DEFAULT_ENV, UserError, parse_env_kwargs
+from agents.evaluation.rollouts import Episodes, run_episodes  # noqa: F401  (part of this module's API)
 
 EVAL_SEED = 1_000_000
 
@@ -75,7 +75,7 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
         "blow_ups": int(sum(r.blew_up.sum() for r in runs)),
     })
     if time_to_target:
-        from .time_to_target import segments
+        from agents.evaluation.time_to_target import segments
 
         out["segments"] = [[{**seg, "time": seg["time"] if np.isfinite(seg["time"]) else None}
                             for seg in segments(r.trace)] for r in runs]
@@ -92,7 +92,7 @@ def _jsonable(v):
 def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dict, progress: bool = False) -> list:
     """The policies of ``--policy``: a baseline name (repeated for every seed) or run
     directories / model files of train.py (one per seed)."""
-    from . import baselines
+    from agents.policies import baselines
 
     name = spec[0]
     if len(spec) == 1 and (name in ("random", "sweep", "best-constant") or name.startswith("constant:")):
@@ -117,7 +117,7 @@ def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dic
             except ValueError as e:
                 raise UserError(f"--policy {name!r}: {e}") from None
         return [p] * seeds
-    from .ppo import load_policy
+    from agents.training.ppo import load_policy
 
     return [load_policy(path) for path in spec]
 
@@ -133,7 +133,7 @@ def main(argv=None) -> int:
     p.add_argument("--json", default=None, help="also write the result to this JSON file")
     args = p.parse_args(argv)
     try:
-        from .env_factory import check_env_id
+        from agents.evaluation.env_factory import check_env_id
 
         check_env_id(args.env)
         kwargs = parse_env_kwargs(args.env_kwargs)

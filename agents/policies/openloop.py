@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .baselines import SchedulePolicy, episode_steps
+from agents.policies.baselines import SchedulePolicy, episode_steps
 from drop_env.envs.checks import integer
 
 
@@ -43,7 +43,7 @@ def optimise(env_id: str, start: SchedulePolicy, segments: int = 8, env_kwargs: 
     its actions are spread over the new ones)."""
     import cma
 
-    from .rollouts import run_episodes
+    from agents.evaluation.rollouts import run_episodes
 
     segments = integer("segments", segments, low=1, hint="segments per episode, e.g. 8")
     popsize = integer("popsize", popsize, low=2, hint="candidates per generation, e.g. 8")

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .env_factory import make_eval_env
-from .task_info import task_score_key
+from agents.evaluation.env_factory import make_eval_env
+from agents.evaluation.task_info import task_score_key
 
 VALIDATION_SEED = 500_000
 BEST = "best"
@@ -117,7 +117,7 @@ class ValidationCallback(BaseCallback):
 
     def validate(self) -> dict:
         """Validate the model now (unless this step already was), log it, keep it if best."""
-        from .ppo import TrainedPolicy, rng_state, save_final, set_rng_state
+        from agents.training.ppo import TrainedPolicy, rng_state, save_final, set_rng_state
 
         if self.rows and self.rows[-1]["steps"] == self.model.num_timesteps:
             return self.rows[-1]

@@ -54,8 +54,8 @@ from pathlib import Path
 # between torch's calls and take the cores from the simulator)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from agents.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs  # noqa: E402
-from agents.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig  # noqa: E402
+from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs  # noqa: E402
+from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig  # noqa: E402
 
 
 @dataclass
@@ -244,10 +244,10 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     import torch
     import yaml
 
-    from agents import ppo
-    from agents.curves import plot_runs
-    from agents.evaluate import evaluate
-    from agents.validation import VALIDATION_CSV, ValidationCallback, Validator, every_default, read_rows
+    from agents.training import ppo
+    from agents.training.curves import plot_runs
+    from agents.evaluation.evaluate import evaluate
+    from agents.training.validation import VALIDATION_CSV, ValidationCallback, Validator, every_default, read_rows
 
     run_dir = Path(run["out"])
     algo = run["algo"]
@@ -327,7 +327,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         (run_dir / "eval.json").write_text(json.dumps(result, indent=2))
         summary.update(eval_mean=result["mean"], eval_std=result["std"], eval_iqm=result["iqm"])
         if run.get("baseline", True):
-            from agents.constant_reference import best_constant
+            from agents.policies.constant_reference import best_constant
 
             reference = best_constant(run["env"], env_kwargs, run["eval_episodes"], run_dir.parent / "cache",
                                       progress=progress)
@@ -343,7 +343,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         print(f"best validation: return {best['mean_return']:.2f} at step {best['steps']} "
               f"(task score {best['task_score']:.3f}) -> {run_dir / 'best'}")
     if reference is not None:
-        from agents.stats import compare
+        from agents.evaluation.stats import compare
 
         # paired over the same test episodes; "beats" only where the interval excludes 0
         c = compare(result["returns"], reference["returns"])

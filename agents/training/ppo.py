@@ -40,9 +40,9 @@ from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
-from .env_factory import UserError  # noqa: E402
-from .hyperparams import PPOConfig, check_algo  # noqa: E402
-from .task_info import INFO_SCALARS, task_score_key  # noqa: E402
+from agents.evaluation.env_factory import UserError  # noqa: E402
+from agents.training.hyperparams import PPOConfig, check_algo  # noqa: E402
+from agents.evaluation.task_info import INFO_SCALARS, task_score_key  # noqa: E402
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder

@@ -41,11 +41,10 @@ from pathlib import Path
 
 import yaml
 
-from .env_factory import DEFAULT_ENV, UserError, check_env_id
-from .hyperparams import DEFAULT_FILE, PPOConfig
+from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id
+from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
 
-ROOT = Path(__file__).resolve().parents[1]
-TRAIN = ROOT / "train.py"
+ROOT = Path(__file__).resolve().parents[3]
 # The step size, and two things the tuning sweep of docs/BASELINES.md varies: the horizon
 # (gamma) and exploration that holds an action (gSDE, its winner on DropLocking-v0).
 SPACE = {
@@ -139,7 +138,7 @@ def _die_with_parent():
 def _state(ckpt: Path) -> dict:
     """What a checkpoint tells Tune: its env steps and the mean return of its latest
     training episodes."""
-    from .ppo import read_episodes
+    from agents.training.ppo import read_episodes
 
     steps = json.loads((ckpt / "state.json").read_text())["num_timesteps"]
     returns = [e["return"] for e in read_episodes(ckpt / "episodes.csv")][-RECENT:]
@@ -149,7 +148,7 @@ def _state(ckpt: Path) -> dict:
 def _copy_checkpoint(ckpt: Path, into: Path) -> Path | None:
     """``ckpt`` copied into the run folder ``into`` as its latest checkpoint; None when
     the copy is not whole."""
-    from .ppo import CHECKPOINTS, LATEST, checkpoint_problem
+    from agents.training.ppo import CHECKPOINTS, LATEST, checkpoint_problem
 
     dest = into / CHECKPOINTS / ckpt.name
     try:
@@ -163,7 +162,7 @@ def _copy_checkpoint(ckpt: Path, into: Path) -> Path | None:
 def _restore(checkpoint, run_dir: Path) -> None:
     """Put Tune's last checkpoint of this trial into ``run_dir`` unless the folder already
     holds one as new (the same node, or a shared file system)."""
-    from .ppo import latest_checkpoint
+    from agents.training.ppo import latest_checkpoint
 
     mine = latest_checkpoint(run_dir)
     with checkpoint.as_directory() as d:
@@ -196,7 +195,7 @@ def trial(config: dict, setup: Setup) -> None:
     ``seed``), its checkpoints reported as it makes them, its evaluation at the end."""
     from ray import tune
 
-    from .ppo import latest_checkpoint
+    from agents.training.ppo import latest_checkpoint
 
     hp, seed = config["hp"], int(config["seed"])
     run_dir = Path(setup.out) / "trials" / f"{variant_name(hp)}-s{seed}"
@@ -204,7 +203,7 @@ def trial(config: dict, setup: Setup) -> None:
         _restore(tune.get_checkpoint(), run_dir)
     cmd = _command(setup, hp, seed, run_dir)
     env = {**os.environ, "NUMBA_NUM_THREADS": str(setup.cpus)}
-    proc = subprocess.Popen([sys.executable, str(TRAIN), *cmd, "--no-progress"], cwd=ROOT, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "agents.training.train", *cmd, "--no-progress"], cwd=ROOT, env=env,
                             preexec_fn=_die_with_parent)
     seen = None
     while proc.poll() is None:

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import stats
-from . import time_to_target as ttt
+from agents.evaluation import stats
+from agents.evaluation import time_to_target as ttt
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "BASELINES.md"
 FIGURES = ROOT / "docs" / "figures"
 TEMPLATES = Path(__file__).with_name("results_report.md")
@@ -66,7 +66,7 @@ def analyse(data: dict) -> dict:
 
 
 def section(data: dict, T: dict, figures: Path = FIGURES) -> list[str]:
-    from .curves import plot_bands
+    from agents.training.curves import plot_bands
 
     env_id, plan = data["env"], data["plan"]
     short = env_id.split("/")[-1]
@@ -143,7 +143,7 @@ def _baseline_notes(data: dict, T: dict) -> list[str]:
         per = ", ".join(f"{k} lobes: a′ = {v[0]:.2f}, f′ = {v[1]:.2f}" for k, v in pol["oracle-constant"]["per_goal"].items())
         out += [T["v1-oracle"].format(per_goal=per), ""]
     if "quench-reenter" in pol:
-        from .baselines import QuenchController
+        from agents.policies.baselines import QuenchController
 
         q, p = QuenchController({-1: (0.0, 0.0)}), pol["quench-reenter"]
         tried = ", ".join(f"{k}: {v:.1f}" for k, v in (p.get("training_returns") or {}).items()) or "—"
