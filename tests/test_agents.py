@@ -10,7 +10,10 @@ import yaml
 
 from agents.policies import baselines
 from agents.evaluation.env_factory import UserError, check_env_id, parse_env_kwargs
-from agents.evaluation.evaluate import evaluate, iqm, main as evaluate_main, run_episodes, summarize
+from agents.evaluate import main as evaluate_main
+from agents.evaluation.rollouts import run_episodes
+from agents.evaluation.scoring import evaluate, summarize
+from agents.evaluation.stats import iqm
 from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
 
 # Short episodes: 10 control intervals of 0.1 (100 substeps, a multiple of both tasks'

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from agents.policies import baselines as B
-from agents.evaluation.evaluate import evaluate
+from agents.evaluation.scoring import evaluate
 from agents.evaluation.goals import decode_goal, goal_of
 from agents.policies.openloop import optimise
 from agents.evaluation import time_to_target as ttt

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))  # train.py is a top-level script, not a package m
 from agents.training import train  # noqa: E402
 
 from agents.training import ppo  # noqa: E402
-from agents.evaluation.evaluate import evaluate  # noqa: E402
+from agents.evaluation.scoring import evaluate  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 # 4 members x 16 steps = 64 env steps a rollout; each step is 0.1 time units (100

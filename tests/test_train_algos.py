@@ -19,7 +19,7 @@ import goal_env  # noqa: E402
 from agents.training import train  # noqa: E402
 
 from agents.training import ppo  # noqa: E402
-from agents.evaluation.evaluate import evaluate  # noqa: E402
+from agents.evaluation.scoring import evaluate  # noqa: E402
 from agents.training.hyperparams import DEFAULT_FILE, PPOConfig, block_keys  # noqa: E402
 from agents.training.validation import read_rows  # noqa: E402
 

@@ -19,7 +19,7 @@ from agents.training import train  # noqa: E402
 
 from agents.policies import constant_reference  # noqa: E402
 from agents.training import ppo, validation  # noqa: E402
-from agents.evaluation.evaluate import EVAL_SEED  # noqa: E402
+from agents.evaluation.scoring import EVAL_SEED  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
 GOAL = goal_env.register()

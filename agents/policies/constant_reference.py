@@ -35,7 +35,7 @@ def best_constant(env_id: str, env_kwargs: dict | None, episodes: int, cache_dir
     summary (``mean``, ``std``, ``iqm``, ``episodes``, ``returns``) of the best constant
     forcing; from ``cache_dir`` when it was found before."""
     from agents.policies.baselines import grid_search_constant
-    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.scoring import evaluate
 
     env_kwargs = dict(env_kwargs or {})
     path = cache_path(env_id, env_kwargs, episodes, cache_dir, na, nf)

@@ -90,7 +90,7 @@ def train_run(run_dir: Path, env_id: str, seed: int, timesteps: int | None, epis
 
 def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep: bool) -> None:
     from agents.policies import baselines
-    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.scoring import evaluate
     from agents.training.ppo import load_policy
 
     for env_id in IDS:
@@ -164,7 +164,7 @@ def tuned_dirs(cache: Path, env_id: str, variant: str, seeds: int) -> list[Path]
 
 def tuned_runs(cache: Path, seeds: int, timesteps: int, episodes: int) -> None:
     """The selected variant of each id over all seeds, scored like the default."""
-    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.scoring import evaluate
     from agents.training.ppo import load_policy
 
     for env_id in IDS:
@@ -196,7 +196,7 @@ def _onset(env_id: str, action) -> dict:
     import numpy as np
 
     from agents.evaluation.env_factory import make_eval_env
-    from agents.evaluation.evaluate import EVAL_SEED
+    from agents.evaluation.scoring import EVAL_SEED
 
     env = make_eval_env(env_id, 1, {})
     env.reset(seed=EVAL_SEED)
@@ -313,7 +313,7 @@ def _spread(trains: list[dict]) -> dict:
 
 def _sweep_section(cache: Path, env_id: str, T: dict[str, str]) -> list[str]:
     from agents.training.curves import plot_runs
-    from agents.evaluation.evaluate import summarize
+    from agents.evaluation.scoring import summarize
     from agents.training.ppo import read_episodes
 
     d, sd = cache / short(env_id), cache / "sweep" / short(env_id)

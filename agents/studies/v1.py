@@ -139,7 +139,7 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
     import numpy as np
 
     from agents.policies import baselines as B
-    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.scoring import evaluate
     from agents.policies.openloop import optimise
 
     d = plan.folder / short(env_id)
@@ -235,7 +235,7 @@ def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | 
 
 
 def evaluate_learner(plan: Plan, env_id: str, algo: str, progress: bool = True) -> None:
-    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.scoring import evaluate
     from agents.training.ppo import load_policy
 
     dirs = [run_dir(plan, env_id, algo, s) for s in range(plan.seeds)]

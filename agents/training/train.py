@@ -246,7 +246,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
 
     from agents.training import ppo
     from agents.training.curves import plot_runs
-    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.scoring import evaluate
     from agents.training.validation import VALIDATION_CSV, ValidationCallback, Validator, every_default, read_rows
 
     run_dir = Path(run["out"])

@@ -306,7 +306,7 @@ def tune_ppo(setup: Setup, space: dict, *, samples: int, seeds: int, scheduler: 
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.tune", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m agents.search --executor ray", description=__doc__.split("\n")[0])
     p.add_argument("--env", default=DEFAULT_ENV, help=f"registered env id (default {DEFAULT_ENV})")
     p.add_argument("--config", default=str(DEFAULT_FILE), help="hyperparameter YAML whose env block is varied")
     p.add_argument("--space", default=None, help="search space YAML (default: agents.tune.SPACE)")

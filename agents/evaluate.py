@@ -6,87 +6,18 @@
     python -m agents.evaluate --policy sweep                  # sweep-and-hold controller
     python -m agents.evaluate --policy runs/a runs/b runs/c   # PPO runs of train.py, one per seed
 
-A seed s runs E episodes in ONE vector env (one kernel call per step for all E), member e
-seeded ``EVAL_SEED + 1000 s + e``, far from the seeds training uses (0, 1, ...). For PPO the
-S seeds are the S runs given (each scored on the seed-s episodes). An episode's score is
-its return (the sum of its rewards, 200 steps by default).
-
-IQM is the mean of the middle 50 % of all E·S returns (scipy's ``trim_mean(x, 0.25)``),
-as rliable recommends: robust to a few outliers, less noisy than the median.
+The command line of :func:`agents.evaluation.scoring.evaluate` (the seeds and the
+statistics are described there): it names the policies, a baseline of
+:mod:`agents.policies` or trained runs of :mod:`agents.training`.
 """
 from __future__ import annotations
 
 import argparse
 import json
-import numbers
 import sys
 
-import numpy as np
-
-from agents.evaluation.env_factory import DEFAULT_ENV, UserError, parse_env_kwargs
-from agents.evaluation.rollouts import Episodes, run_episodes  # noqa: F401  (part of this module's API)
-
-EVAL_SEED = 1_000_000
-
-
-def iqm(x) -> float:
-    """Interquartile mean: the mean of the middle 50 % of the values."""
-    from scipy.stats import trim_mean
-
-    return float(trim_mean(np.asarray(x, float).ravel(), 0.25))
-
-
-def summarize(returns) -> dict:
-    """Statistics of returns shaped (S seeds, E episodes): over all E·S episodes the mean,
-    std (ddof 0), IQM, median and quartiles; and the spread of the S seed means."""
-    r = np.asarray(returns, float)
-    if r.ndim != 2 or r.size == 0:
-        raise ValueError(f"returns must be shaped (seeds, episodes), got {r.shape}")
-    flat = r.ravel()
-    seed_means = r.mean(axis=1)
-    q25, median, q75 = np.percentile(flat, [25, 50, 75])
-    return {
-        "mean": float(flat.mean()), "std": float(flat.std()), "iqm": iqm(flat),
-        "median": float(median), "q25": float(q25), "q75": float(q75),
-        "min": float(flat.min()), "max": float(flat.max()),
-        "seed_means": seed_means.tolist(), "seed_std": float(seed_means.std()),
-        "seeds": int(r.shape[0]), "episodes": int(r.shape[1]),
-    }
-
-
-def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None = None,
-             progress: bool = False, time_to_target: bool = False) -> dict:
-    """Score ``policies[s]`` on the episodes of seed s (one policy per seed: the same
-    object repeated for a baseline, one trained run per seed for PPO). With
-    ``time_to_target`` the result also holds, per seed, every segment's time to target
-    (:mod:`agents.time_to_target`; ``time`` None where the target was not reached)."""
-    if isinstance(episodes, bool) or not isinstance(episodes, numbers.Integral) or episodes < 1:
-        raise UserError(f"--episodes {episodes!r} must be an integer >= 1")
-    episodes = int(episodes)
-    runs = [run_episodes(env_id, p, episodes, EVAL_SEED + 1000 * s, env_kwargs, progress, trace=time_to_target)
-            for s, p in enumerate(policies)]
-    out = summarize([r.returns for r in runs])
-    steps = np.concatenate([r.lengths for r in runs])
-    out.update({
-        "policy": policies[0].name, "env": env_id, "env_kwargs": {k: _jsonable(v) for k, v in (env_kwargs or {}).items()},
-        "returns": [r.returns.tolist() for r in runs],
-        "task_per_step": float(np.mean(np.concatenate([r.task_per_step for r in runs]))),
-        "mean_length": float(steps.mean()),
-        "blow_ups": int(sum(r.blew_up.sum() for r in runs)),
-    })
-    if time_to_target:
-        from agents.evaluation.time_to_target import segments
-
-        out["segments"] = [[{**seg, "time": seg["time"] if np.isfinite(seg["time"]) else None}
-                            for seg in segments(r.trace)] for r in runs]
-    forcing = getattr(policies[0], "forcing", None)
-    if forcing is not None:
-        out["forcing"] = {"a": forcing[0], "f": forcing[1]}
-    return out
-
-
-def _jsonable(v):
-    return list(map(_jsonable, v)) if isinstance(v, tuple) else v
+from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id, parse_env_kwargs
+from agents.evaluation.scoring import evaluate
 
 
 def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dict, progress: bool = False) -> list:
@@ -133,8 +64,6 @@ def main(argv=None) -> int:
     p.add_argument("--json", default=None, help="also write the result to this JSON file")
     args = p.parse_args(argv)
     try:
-        from agents.evaluation.env_factory import check_env_id
-
         check_env_id(args.env)
         kwargs = parse_env_kwargs(args.env_kwargs)
         if args.seeds < 1:
