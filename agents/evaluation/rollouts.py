@@ -1,5 +1,5 @@
-"""Episodes of a policy in a batched vector env: the one rollout loop that the
-evaluation and the baselines' grid search share."""
+"""Episodes of a policy in a batched vector env, with what the evaluation and the grid search
+read from them (returns, task score, a trace for the time to target, sums of info arrays)."""
 from __future__ import annotations
 
 import sys
@@ -7,13 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drop_env.envs import rollout
+
 from agents.evaluation.env_factory import make_eval_env
-
-# The info key of the task score that time to target reads, first present wins: the
-# goal-conditioned share of the current target, the lock score, the polygon share; any
-# other drop env reports its score as reward_task.
-SCORE_KEYS = ("target_share", "lock_score", "polygon_share", "reward_task")
-
+from agents.evaluation.task_info import score_key
 
 @dataclass(frozen=True)
 class Episodes:
@@ -33,25 +30,35 @@ class Episodes:
     sums: dict | None = None
 
 
-def score_key(info: dict) -> str | None:
-    return next((k for k in SCORE_KEYS if k in info), None)
-
-
 def run_episodes(env_id: str, policy, n: int, seed, env_kwargs: dict | None = None,
                  progress: bool = False, trace: bool = False, sum_keys: tuple[str, ...] = ()) -> Episodes:
     """Run ``n`` episodes of ``env_id`` at once, member i seeded ``seed + i`` (or
     ``seed[i]`` for a list of n seeds: several members on one episode), the policy acting
-    on all; the steps after a member's episode ended are not counted."""
+    on all (the episode loop of :func:`drop_env.envs.rollout.run`); the steps after a
+    member's episode ended are not counted."""
     env = make_eval_env(env_id, n, env_kwargs or {})
+    rows = {"score": [], "time": [], "switched": [], "goal": []}
+    sums = {}
+    task = np.zeros(n)
+
+    def observe(step) -> None:
+        info, running = step.info, step.running
+        if "reward_task" in info:
+            task[:] += np.where(running, info["reward_task"], 0.0)
+        if trace:
+            key = score_key(info)
+            nan = np.full(n, np.nan)
+            rows["score"].append(np.where(running, info[key], np.nan) if key else nan)
+            rows["time"].append(np.asarray(info["time"], float) if "time" in info else nan)
+            rows["switched"].append(running & np.asarray(info.get("target_switched", np.zeros(n, bool)), bool))
+            rows["goal"].append(np.where(running, np.asarray(info["desired_lobes"]), -1)
+                                if "desired_lobes" in info else np.full(n, -1))
+        for k in (k for k in sum_keys if k in info):
+            v = np.asarray(info[k], float)
+            sums[k] = sums.get(k, 0.0) + np.where(running.reshape((n,) + (1,) * (v.ndim - 1)), v, 0.0)
+
+    bar = None
     try:
-        obs, info = env.reset(seed=seed if np.ndim(seed) == 0 else [int(s) for s in seed])
-        policy.start(n, env)
-        running = np.ones(n, bool)
-        ret, length, task = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
-        blew_up = np.zeros(n, bool)
-        rows = {"score": [], "time": [], "switched": [], "goal": []}
-        sums = {}
-        bar = None
         if progress:
             from tqdm import tqdm
 
@@ -60,31 +67,10 @@ def run_episodes(env_id: str, policy, n: int, seed, env_kwargs: dict | None = No
             origin = seed if np.ndim(seed) == 0 else f"{min(seed)}..{max(seed)}"
             bar = tqdm(total=limit, desc=f"{policy.name}, {n} episodes from seed {origin}", unit="step", leave=False,
                        file=sys.stderr)
-        while running.any():
-            actions = np.asarray(policy.act(obs, info), dtype=np.float32)
-            obs, reward, terminated, truncated, info = env.step(actions)
-            ret += np.where(running, reward, 0.0)
-            length += running
-            if "reward_task" in info:
-                task += np.where(running, info["reward_task"], 0.0)
-            if trace:
-                key = score_key(info)
-                nan = np.full(n, np.nan)
-                rows["score"].append(np.where(running, info[key], np.nan) if key else nan)
-                rows["time"].append(np.asarray(info["time"], float) if "time" in info else nan)
-                rows["switched"].append(running & np.asarray(info.get("target_switched", np.zeros(n, bool)), bool))
-                rows["goal"].append(np.where(running, np.asarray(info["desired_lobes"]), -1)
-                                    if "desired_lobes" in info else np.full(n, -1))
-            for k in (k for k in sum_keys if k in info):
-                v = np.asarray(info[k], float)
-                sums[k] = sums.get(k, 0.0) + np.where(running.reshape((n,) + (1,) * (v.ndim - 1)), v, 0.0)
-            blew_up |= running & terminated
-            running &= ~(terminated | truncated)
-            if bar is not None:
-                bar.update()
+        ep = rollout.run(env, policy, seed, observe, bar)
+    finally:
         if bar is not None:
             bar.close()
-    finally:
         env.close()
     traced = {k: np.stack(v, axis=1) for k, v in rows.items()} if trace else None
-    return Episodes(ret, length, task / np.maximum(length, 1), blew_up, traced, sums or None)
+    return Episodes(ep.returns, ep.lengths, task / np.maximum(ep.lengths, 1), ep.terminated, traced, sums or None)

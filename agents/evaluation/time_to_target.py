@@ -5,7 +5,7 @@ switched (``info["target_switched"]``), to the step before the next switch or th
 episode's end. Its time to target is the simulated time from the segment's start (the
 start of its first step) to the end of the first step j of the segment at which the task
 score (the target's share, the lock score or the polygon share: ``SCORE_KEYS`` of
-:mod:`agents.rollouts`) *holds*: it is ``>= threshold`` (0.5) at step j and at each of
+:mod:`agents.evaluation.task_info`) *holds*: it is ``>= threshold`` (0.5) at step j and at each of
 the ``hold - 1`` steps after it (``hold = 2`` by default), all inside the segment. A
 segment in which the score never holds is *not reached*: its time is +inf (censored at
 the segment's length, which differs from segment to segment, so the fraction not reached
@@ -14,7 +14,7 @@ is reported beside the quantiles).
 Quantiles are of all segments with +inf for the ones not reached (``inverted_cdf``: an
 observed value, never an interpolation towards +inf), so the median is finite only where
 more than half of the segments reach the target and the 90th percentile only where more
-than 90 % do. Intervals come from the hierarchical bootstrap of :mod:`agents.stats`
+than 90 % do. Intervals come from the hierarchical bootstrap of :mod:`agents.evaluation.stats`
 (seeds, then episodes within a seed, each episode with all its segments).
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ QUANTILES = (0.5, 0.9)
 
 
 def segments(trace: dict, threshold: float = THRESHOLD, hold: int = HOLD) -> list[dict]:
-    """The segments of one batch's ``trace`` (:class:`agents.rollouts.Episodes`): per
+    """The segments of one batch's ``trace`` (:class:`agents.evaluation.rollouts.Episodes`): per
     segment its member (episode), first step, target, time to target (inf: not reached)
     and the time the segment lasted."""
     if hold < 1:

@@ -42,7 +42,7 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E
 
 from agents.evaluation.env_factory import UserError  # noqa: E402
 from agents.training.hyperparams import PPOConfig, check_algo  # noqa: E402
-from agents.evaluation.task_info import INFO_SCALARS, task_score_key  # noqa: E402
+from agents.evaluation.task_info import INFO_SCALARS, score_key  # noqa: E402
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder
@@ -357,7 +357,7 @@ class TrainingCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
-            key = task_score_key(info)
+            key = score_key(info)
             if key is not None:
                 self._add("score", info[key])
             for name in INFO_SCALARS:

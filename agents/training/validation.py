@@ -24,8 +24,10 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from drop_env.envs import rollout
+
 from agents.evaluation.env_factory import make_eval_env
-from agents.evaluation.task_info import task_score_key
+from agents.evaluation.task_info import score_key
 
 VALIDATION_SEED = 500_000
 BEST = "best"
@@ -44,27 +46,22 @@ class Validator:
         """The row of ``policy``'s validation (without ``steps``)."""
         if self._env is None:
             self._env = make_eval_env(self.env_id, self.episodes, self.env_kwargs)
-        env, n = self._env, self.episodes
-        obs, info = env.reset(seed=self.seed)
-        policy.start(n, env)
-        running = np.ones(n, bool)
-        ret, length, task = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
-        success, blew_up = np.zeros(n, bool), np.zeros(n, bool)
-        while running.any():
-            actions = np.asarray(policy.act(obs, info), dtype=np.float32)
-            obs, reward, terminated, truncated, info = env.step(actions)
-            ret += np.where(running, reward, 0.0)
-            length += running
-            key = task_score_key(info)
+        n = self.episodes
+        task, success, blew_up = np.zeros(n), np.zeros(n, bool), np.zeros(n, bool)
+
+        def observe(step) -> None:
+            info, running = step.info, step.running
+            key = score_key(info)
             if key is not None:
-                task += np.where(running, np.asarray(info[key], float), 0.0)
-            ended = running & (terminated | truncated)
+                task[:] += np.where(running, np.asarray(info[key], float), 0.0)
+            ended = running & (step.terminated | step.truncated)
             if "is_success" in info:
-                success |= ended & np.asarray(info["is_success"], bool)
-            blew_up |= running & terminated & ~np.asarray(info.get("is_success", np.zeros(n, bool)), bool)
-            running &= ~(terminated | truncated)
-        return {"mean_return": float(ret.mean()), "std_return": float(ret.std()),
-                "task_score": float(np.mean(task / np.maximum(length, 1))),
+                success[:] |= ended & np.asarray(info["is_success"], bool)
+            blew_up[:] |= running & step.terminated & ~np.asarray(info.get("is_success", np.zeros(n, bool)), bool)
+
+        ep = rollout.run(self._env, policy, self.seed, observe)
+        return {"mean_return": float(ep.returns.mean()), "std_return": float(ep.returns.std()),
+                "task_score": float(np.mean(task / np.maximum(ep.lengths, 1))),
                 "success_rate": float(success.mean()), "blow_ups": int(blew_up.sum())}
 
     def close(self) -> None:

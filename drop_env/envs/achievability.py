@@ -39,7 +39,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from . import MAX_EPISODE_STEPS, v1
+from . import MAX_EPISODE_STEPS, rollout, v1
 from .locking_task import CANDIDATE_RATIOS
 
 REACHABLE = 0.5
@@ -83,22 +83,24 @@ def episode_scores(env, env_id: str, actions_of, steps: int, seed: int, desc: st
     """Mean per-step task score of every target for the members of ``env`` over one
     episode of ``steps`` steps, counting only steps before a member's episode ends
     (blow-up), and the blow-up flags. ``actions_of(t)`` gives the actions of step t."""
+    key, targets, _ = TASKS[env_id]
+    total = np.zeros((env.num_envs, len(targets)))
+
+    def observe(step) -> None:
+        total[:] += np.where(step.running[:, None], np.asarray(step.info[key])[:, : len(targets)], 0.0)
+
+    ep = _run(env, lambda t, obs: actions_of(t), seed, observe, steps, desc)
+    return total / steps, ep.terminated
+
+
+def _run(env, actions_of, seed, observe, steps: int, desc: str):
+    """The episode loop (:func:`drop_env.envs.rollout.run`) with a progress bar; closes ``env``."""
     from tqdm import tqdm
 
-    key, targets, _ = TASKS[env_id]
-    batch = env.num_envs
-    env.reset(seed=seed)
-    total = np.zeros((batch, len(targets)))
-    running = np.ones(batch, bool)
-    blew_up = np.zeros(batch, bool)
-    for t in tqdm(range(steps), desc=desc, leave=False, file=sys.stderr, mininterval=5.0):
-        _, _, terminated, _, info = env.step(actions_of(t))
-        scores = np.asarray(info[key])[:, : len(targets)]
-        total += np.where(running[:, None], scores, 0.0)
-        blew_up |= running & terminated
-        running &= ~terminated
+    with tqdm(total=steps, desc=desc, leave=False, file=sys.stderr, mininterval=5.0) as bar:
+        ep = rollout.run(env, rollout.Scripted(actions_of), seed, observe, bar)
     env.close()
-    return total / steps, blew_up
+    return ep
 
 
 def survey(env_id: str, na: int, nf: int, n_random: int, steps: int, seed: int, kwargs: dict) -> dict:
@@ -137,27 +139,21 @@ def _grid(na: int, nf: int) -> np.ndarray:
 def v1_episode(env, actions_of, steps: int, seeds, key: str | None, desc: str) -> dict:
     """One episode of every member of the vector env ``env`` (reset with ``seeds``, one per
     member), counting only steps before a member's episode ends: the per-step scores of
-    every target under ``key`` (the step a member ends gets none), the rewards, and the
+    every target under ``key`` (the step a member ends gets none), the returns, the
     blow-up flags, and ``other``, the reward less the task score (control cost, penalty).
     ``actions_of(t, obs)`` gives the actions of step t."""
-    from tqdm import tqdm
+    scores, other = [], np.zeros((steps, env.num_envs))
 
-    batch = env.num_envs
-    obs, _ = env.reset(seed=list(seeds))
-    scores, rewards, other = [], np.zeros((steps, batch)), np.zeros((steps, batch))
-    running = np.ones(batch, bool)
-    blew_up = np.zeros(batch, bool)
-    for t in tqdm(range(steps), desc=desc, leave=False, file=sys.stderr, mininterval=5.0):
-        obs, reward, terminated, _, info = env.step(actions_of(t, obs))
-        rewards[t] = np.where(running, reward, 0.0)
-        other[t] = np.where(running, reward - info["reward_task"], 0.0)  # control cost and penalty
+    def observe(step) -> None:
+        other[step.t] = np.where(step.running, step.reward - step.info["reward_task"], 0.0)  # control cost and penalty
         if key is not None:
-            scores.append(np.where((running & ~terminated)[:, None], np.asarray(info[key], float), 0.0))
-        blew_up |= running & terminated
-        running &= ~terminated
-    env.close()
-    return {"scores": np.array(scores) if key is not None else None, "rewards": rewards, "other": other,
-            "blew_up": blew_up}
+            scores.append(np.where((step.running & ~step.terminated)[:, None], np.asarray(step.info[key], float), 0.0))
+
+    ep = _run(env, actions_of, list(seeds), observe, steps, desc)
+    if key is not None:  # the steps after every member ended score nothing
+        scores += [np.zeros_like(scores[0])] * (steps - len(scores))
+    return {"scores": np.array(scores) if key is not None else None, "returns": ep.returns, "other": other,
+            "blew_up": ep.terminated}
 
 
 def _on_edge(u: np.ndarray) -> bool:
@@ -243,7 +239,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
     env = vector_env(env_id, len(members), steps, kwargs)
     a_vals, f_vals = (x[::n_seeds] for x in env.unwrapped.core.map_actions(members))
     const = v1_episode(env, lambda t, o: members, steps, seeds * len(cells), None, f"{env_id} constants")
-    per_seed = const["rewards"].sum(axis=0).reshape(len(cells), n_seeds)
+    per_seed = const["returns"].reshape(len(cells), n_seeds)
     returns = per_seed.mean(axis=1)
     best = int(np.argmax(returns))
 
@@ -254,7 +250,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
 
     orc = v1_episode(vector_env(env_id, 2 * n_seeds, steps, kwargs), oracle, steps, seeds * 2, None,
                      f"{env_id} oracle")
-    by_set = {"episode": orc["rewards"].sum(axis=0)[:n_seeds], "held": orc["rewards"].sum(axis=0)[n_seeds:]}
+    by_set = {"episode": orc["returns"][:n_seeds], "held": orc["returns"][n_seeds:]}
     chosen = max(by_set, key=lambda k: by_set[k].mean())
     offset = n_grid + (0 if chosen == "episode" else len(goals))
     orc_returns = by_set[chosen]
@@ -273,7 +269,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
         "oracle_return": oracle_return, "oracle_return_std": float(orc_returns.std()),
         "best_single_constant": [float(a_vals[best]), float(f_vals[best])],
         "best_single_constant_return": float(returns[best]),
-        "random_return": float(rnd["rewards"].sum(axis=0).mean()),
+        "random_return": float(rnd["returns"].mean()),
         # the spread over goal schedules: each seed's best-single-constant return and oracle return
         "best_single_constant_return_per_seed": per_seed[best].tolist(),
         "oracle_return_per_seed": orc_returns.tolist(),
