@@ -23,7 +23,7 @@ from agents.evaluation.scoring import evaluate
 def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dict, progress: bool = False) -> list:
     """The policies of ``--policy``: a baseline name (repeated for every seed) or run
     directories / model files of train.py (one per seed)."""
-    from agents.policies import baselines
+    from agents import policies as baselines
 
     name = spec[0]
     if len(spec) == 1 and (name in ("random", "sweep", "best-constant") or name.startswith("constant:")):
@@ -32,7 +32,7 @@ def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dic
         elif name == "sweep":
             p = baselines.SweepHoldController()
         elif name == "best-constant":
-            g = baselines.grid_search_constant(env_id, env_kwargs, progress=progress)
+            g = baselines.grid_search(env_id, env_kwargs, progress=progress)
             p = g.policy
             if progress:
                 print(f"best-constant: a′ = {g.best_a:g}, f′ = {g.best_f:g}, the best of a {g.a.size} × {g.f.size} grid "

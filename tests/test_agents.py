@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.policies import baselines
+from agents import policies as baselines
 from agents.evaluation.env_factory import UserError, check_env_id, parse_env_kwargs
 from agents.evaluate import main as evaluate_main
 from agents.evaluation.rollouts import run_episodes
@@ -97,7 +97,7 @@ def test_constant_forcing_maps_back_to_the_env_action():
 
 
 def test_grid_search_returns_the_best_cell():
-    g = baselines.grid_search_constant(POLY, SHORT, na=2, nf=3)
+    g = baselines.grid_search(POLY, SHORT, na=2, nf=3)
     assert g.a.tolist() == [0.0, 8.0] and g.f.tolist() == [1.0, 1.5, 2.0]
     assert g.returns.shape == (2, 3)
     i, j = np.unravel_index(np.argmax(g.returns), g.returns.shape)
@@ -167,7 +167,7 @@ def test_agents_take_numpy_numbers():
     assert (c.dwell, c.patience) == (2, 1)
     r = evaluate(LOCK, [p], np.int64(1), SHORT)
     assert r["episodes"] == 1
-    g = baselines.grid_search_constant(POLY, SHORT, na=np.int64(1), nf=np.int64(2))
+    g = baselines.grid_search(POLY, SHORT, na=np.int64(1), nf=np.int64(2))
     assert g.returns.shape == (1, 2) and g.policy.forcing == (g.best_a, g.best_f)
     assert PPOConfig(n_envs=np.int64(2), n_steps=8, batch_size=16, gamma=np.float32(0.5)).n_envs == 2
 
@@ -208,3 +208,20 @@ def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
                   "### Tuning sweep on drop_env/DropPolygon-v0", "![tuning sweep](figures/baselines_sweep_DropPolygon-v0.png)"):
         assert piece in text, piece
     assert "{" not in text and "<!--" not in text
+
+
+def test_every_baseline_follows_the_policy_protocol():
+    from agents.policies import Policy
+
+    policies = [baselines.RandomPolicy(), baselines.ConstantPolicy((0.0, 0.0)), baselines.GridPolicy(np.zeros((1, 2))),
+                baselines.SweepHoldController(), baselines.SchedulePolicy.constant((0.0, 0.0)),
+                baselines.QuenchController({-1: (0.0, 0.0)})]
+    assert all(isinstance(p, Policy) for p in policies)
+
+    class NoStart:
+        name = "no-start"
+
+        def act(self, obs, info):
+            return np.zeros((1, 2))
+
+    assert not isinstance(NoStart(), Policy)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.policies import baselines as B
+from agents import policies as B
 from agents.evaluation.scoring import evaluate
 from agents.evaluation.goals import decode_goal, goal_of
 from agents.policies.openloop import optimise
@@ -51,7 +51,7 @@ def test_schedule_is_indexed_by_the_time_since_the_switch():
 
 
 def test_grid_finds_each_targets_constant_and_the_oracle_reaches_it():
-    g = B.grid_evaluate(FAKE, na=5, nf=5, episodes=2)
+    g = B.grid_search(FAKE, na=5, nf=5, episodes=2)
     assert g.goals_seen == GOALS
     for k in GOALS:
         assert g.actions[g.best_for(k)].tolist() == SPOT[k].tolist()
@@ -83,7 +83,7 @@ def test_cma_keeps_the_start_when_it_is_optimal_and_improves_a_poor_one():
 
 def test_schedule_and_constant_baselines_score_on_a_drop_env():
     poly = "drop_env/DropPolygon-v0"
-    g = B.grid_evaluate(poly, SHORT, na=2, nf=2, episodes=1)
+    g = B.grid_search(poly, SHORT, na=2, nf=2, episodes=1)
     assert g.goals_seen == () and sorted(g.goal_scores) == list(range(1, 13))  # lobe counts of the outer ring
     start = B.SchedulePolicy.constant(g.actions[g.best()])
     r = optimise(poly, start, segments=8, env_kwargs=SHORT, popsize=2, episodes=1, generations=1)

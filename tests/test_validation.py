@@ -162,12 +162,12 @@ def test_task_scalars_reach_tensorboard(tmp_path):
 def test_best_constant_is_computed_once_then_read_from_the_cache(tmp_path, monkeypatch):
     ref = constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, na=2, nf=2)
     assert ref["episodes"] == 2 and len(ref["returns"][0]) == 2 and -1 <= ref["action"][0] <= 1
-    import agents.policies.baselines
+    import agents.policies.grid
 
     def fail(*a, **k):
         raise AssertionError("the grid ran again")
 
-    monkeypatch.setattr(agents.policies.baselines, "grid_search_constant", fail)
+    monkeypatch.setattr(agents.policies.grid, "grid_search", fail)
     assert constant_reference.best_constant(ENV, DROP_KWARGS, 2, tmp_path, na=2, nf=2) == ref
     assert [p.name for p in tmp_path.iterdir()] == [constant_reference.cache_path(ENV, DROP_KWARGS, 2, tmp_path, 2, 2).name]
     # other settings, another entry

@@ -84,6 +84,14 @@ def is_batched(env_id: str) -> bool:
     return check_env_id(env_id).vector_entry_point is not None
 
 
+def episode_steps(env_id: str, env_kwargs: dict | None = None) -> int:
+    """The steps of a full episode: the ``max_episode_steps`` given, else the id's limit."""
+    steps = (env_kwargs or {}).get("max_episode_steps") or gym.spec(env_id).max_episode_steps
+    if not steps:
+        raise ValueError(f"{env_id} has no time limit; give max_episode_steps in the env kwargs")
+    return int(steps)
+
+
 def make_vec_env(env_id: str, n_envs: int, seed: int | None, env_kwargs: dict):
     """The SB3 VecEnv of ``n_envs`` members, seeded seed, seed+1, ...; a bad keyword
     argument becomes a UserError naming it."""

@@ -5,7 +5,7 @@ found once on a small grid over the action box, evaluated on the test seeds, cac
     ref["a"], ref["f"], ref["mean"], ref["std"]
 
 The grid (``NA`` × ``NF`` cells, one training-seed episode each, all in one vector env:
-agents.baselines.grid_search_constant) picks the cell; agents.evaluate scores it on the
+agents.policies.grid.grid_search) picks the cell; agents.evaluation.scoring scores it on the
 same test episodes as the trained model. The result is a JSON file in ``cache_dir`` named
 by the env id and a hash of what decides it (env keyword arguments, grid, episodes), so a
 second run with the same settings reads it instead of simulating.
@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 NA, NF = 5, 7  # grid points over a′ and f′: coarse, but it spans the box and stays cheap
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: every cell of the grid on the same training episode (1: cell i on seed i)
 
 
 def cache_path(env_id: str, env_kwargs: dict, episodes: int, cache_dir: Path, na: int = NA, nf: int = NF) -> Path:
@@ -34,7 +34,7 @@ def best_constant(env_id: str, env_kwargs: dict | None, episodes: int, cache_dir
     """``a``, ``f`` (the forcing), the grid's ``train_return`` and agents.evaluate's
     summary (``mean``, ``std``, ``iqm``, ``episodes``, ``returns``) of the best constant
     forcing; from ``cache_dir`` when it was found before."""
-    from agents.policies.baselines import grid_search_constant
+    from agents.policies.grid import grid_search
     from agents.evaluation.scoring import evaluate
 
     env_kwargs = dict(env_kwargs or {})
@@ -47,7 +47,7 @@ def best_constant(env_id: str, env_kwargs: dict | None, episodes: int, cache_dir
     if progress:
         print(f"best constant forcing of {env_id}: a {na} x {nf} grid, then {episodes} test episodes "
               f"(cached in {path})", file=sys.stderr)
-    grid = grid_search_constant(env_id, env_kwargs, na=na, nf=nf, progress=progress)
+    grid = grid_search(env_id, env_kwargs, na=na, nf=nf, progress=progress)
     result = evaluate(env_id, [grid.policy], episodes, env_kwargs, progress=progress)
     out = {"env": env_id, "env_kwargs": result["env_kwargs"], "a": grid.best_a, "f": grid.best_f,
            "action": list(grid.policy.action), "train_return": grid.best_return, "grid": [na, nf],

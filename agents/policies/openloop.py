@@ -2,7 +2,7 @@
 
 A schedule is piecewise constant: ``segments`` actions, each held ``segment_steps`` steps
 (the episode's length split evenly); for a goal-conditioned env one such schedule per
-target, indexed by the time since that target was set (:class:`agents.baselines.SchedulePolicy`):
+target, indexed by the time since that target was set (:class:`agents.policies.schedule.SchedulePolicy`):
 it knows the current target, nothing of the drop's state. CMA-ES searches the 2 ×
 segments (× targets) actions within [-1, 1] (its ``bounds``), starting from a given
 schedule (the best constant, or the per-target oracle constant: CMA-ES then looks for
@@ -22,8 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.policies.baselines import SchedulePolicy, episode_steps
 from drop_env.envs.checks import integer
+
+from agents.evaluation.env_factory import episode_steps
+from agents.policies.schedule import SchedulePolicy
 
 
 @dataclass(frozen=True)

@@ -143,7 +143,7 @@ def _baseline_notes(data: dict, T: dict) -> list[str]:
         per = ", ".join(f"{k} lobes: a′ = {v[0]:.2f}, f′ = {v[1]:.2f}" for k, v in pol["oracle-constant"]["per_goal"].items())
         out += [T["v1-oracle"].format(per_goal=per), ""]
     if "quench-reenter" in pol:
-        from agents.policies.baselines import QuenchController
+        from agents.policies.quench import QuenchController
 
         q, p = QuenchController({-1: (0.0, 0.0)}), pol["quench-reenter"]
         tried = ", ".join(f"{k}: {v:.1f}" for k, v in (p.get("training_returns") or {}).items()) or "—"

@@ -89,7 +89,7 @@ def train_run(run_dir: Path, env_id: str, seed: int, timesteps: int | None, epis
 
 
 def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep: bool) -> None:
-    from agents.policies import baselines
+    from agents import policies as baselines
     from agents.evaluation.scoring import evaluate
     from agents.training.ppo import load_policy
 
@@ -183,9 +183,9 @@ def tuned_runs(cache: Path, seeds: int, timesteps: int, episodes: int) -> None:
 
 
 def _grid(env_id: str) -> dict:
-    from agents.policies.baselines import grid_search_constant
+    from agents.policies.grid import grid_search
 
-    g = grid_search_constant(env_id, progress=True)
+    g = grid_search(env_id, progress=True)
     return {"a": g.a.tolist(), "f": g.f.tolist(), "returns": g.returns.tolist(), "best_a": g.best_a,
             "best_f": g.best_f, "best_return": g.best_return, "best_action": list(g.policy.action)}
 

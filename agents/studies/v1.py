@@ -138,7 +138,7 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
     """Grid, constants, oracle, CMA-ES schedule and random, each scored on the test episodes."""
     import numpy as np
 
-    from agents.policies import baselines as B
+    from agents import policies as B
     from agents.evaluation.scoring import evaluate
     from agents.policies.openloop import optimise
 
@@ -150,9 +150,9 @@ def baselines(plan: Plan, env_id: str, progress: bool = True) -> None:
     log(f"{env_id}: grid of constant forcings on training episodes")
 
     def grid():
-        g = B.grid_evaluate(env_id, kw, *plan.grid, episodes=plan.grid_episodes, progress=progress)
+        g = B.grid_search(env_id, kw, *plan.grid, episodes=plan.grid_episodes, progress=progress)
         return {"actions": g.actions.tolist(), "forcing": g.forcing.tolist(), "a": g.a.tolist(), "f": g.f.tolist(),
-                "returns": g.returns.tolist(), "goals_seen": list(g.goals_seen),
+                "returns": g.episode_returns.tolist(), "goals_seen": list(g.goals_seen),
                 "goal_scores": {str(k): v.tolist() for k, v in g.goal_scores.items()}}
 
     g = cached(d / "grid.json", grid, key["grid"])
@@ -436,13 +436,14 @@ def estimate(plan: Plan, probe_steps: int = 10, probe_rollouts: int = 1) -> dict
 
     import numpy as np  # noqa: F401
 
-    from agents.policies import baselines as B
+    from agents import policies as B
+    from agents.evaluation.env_factory import episode_steps
     from agents.evaluation.rollouts import run_episodes
 
     out = {}
     learners = [a for a in plan.learners if a == "ppo" or train_supports_algo()]
     for env_id in plan.ids:
-        T = B.episode_steps(env_id, plan.env_kwargs)
+        T = episode_steps(env_id, plan.env_kwargs)
         n_grid = plan.grid[0] * plan.grid[1] * plan.grid_episodes
         rate = {}
         for n in sorted({16, plan.cma_popsize * plan.cma_episodes, n_grid}):
