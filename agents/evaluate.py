@@ -48,7 +48,7 @@ def policies_from_spec(spec: list[str], env_id: str, seeds: int, env_kwargs: dic
             except ValueError as e:
                 raise UserError(f"--policy {name!r}: {e}") from None
         return [p] * seeds
-    from agents.training.ppo import load_policy
+    from agents.training.trained_policy import load_policy
 
     return [load_policy(path) for path in spec]
 

@@ -161,7 +161,8 @@ TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 192, "n_steps": 16, "
 def test_a_tune_run_of_two_variants_by_two_seeds_lands_in_the_results(cluster, tmp_path):
     import yaml
 
-    from agents.training.ppo import load_policy, read_episodes
+    from agents.training.ppo import read_episodes
+    from agents.training.trained_policy import load_policy
     from agents.training.search.ray_executor import Setup, tune_ppo
 
     config = tmp_path / "tiny.yml"

@@ -15,7 +15,7 @@ sys.path.insert(0, str(ROOT))
 
 import goal_env  # noqa: E402
 
-from agents.training import ppo  # noqa: E402
+from agents.training import callbacks, ppo, trained_policy  # noqa: E402
 from agents.training.search import optuna_executor as search  # noqa: E402
 from agents.training.validation import read_rows  # noqa: E402
 
@@ -52,7 +52,7 @@ def test_search_runs_its_budget_and_names_the_winner(tmp_path, capsys):
         assert t["hyperparams"]["policy_kwargs"]["log_std_init"] == t["params"]["log_std_init"]
     w = summary["winner"]
     assert w["score"] == max(t["score"] for t in summary["trials"])
-    assert ppo.load_policy(w["best_model"]).name == "ppo"
+    assert trained_policy.load_policy(w["best_model"]).name == "ppo"
     assert set(w["block"]) == {GOAL}
     out = capsys.readouterr().out
     assert f"winner trial {w['number']}" in out and GOAL + ":" in out
@@ -70,7 +70,7 @@ def test_a_killed_search_continues_to_the_same_result(tmp_path, monkeypatch):
     config = _config(tmp_path)
     straight = search.run_search(GOAL, "ppo", 2, 128, out=tmp_path / "a", config=config, val_episodes=2,
                                  progress=False)
-    real_step = ppo.TrainingCallback._on_step
+    real_step = callbacks.TrainingCallback._on_step
     calls = {"n": 0}
 
     def interrupting(self):
@@ -81,7 +81,7 @@ def test_a_killed_search_continues_to_the_same_result(tmp_path, monkeypatch):
         return real_step(self)
 
     with monkeypatch.context() as m:
-        m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
+        m.setattr(callbacks.TrainingCallback, "_on_step", interrupting)
         with pytest.raises(KeyboardInterrupt):
             search.run_search(GOAL, "ppo", 2, 128, out=tmp_path / "b", config=config, val_episodes=2, progress=False)
     assert ppo.latest_checkpoint(tmp_path / "b" / search.slug(GOAL, "ppo") / "trial-001") is not None

@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT))  # train.py is a top-level script, not a package m
 
 from agents.training import train  # noqa: E402
 
-from agents.training import ppo  # noqa: E402
+from agents.training import callbacks, ppo, trained_policy  # noqa: E402
 from agents.evaluation.scoring import evaluate  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
@@ -65,7 +65,7 @@ def test_train_end_to_end_subprocess(tmp_path):
     episodes = ppo.read_episodes(out / "episodes.csv")
     assert len(episodes) == 16 and all(e["length"] == 10 for e in episodes)
     # the saved model reloads and evaluates to the numbers train.py wrote
-    policy = ppo.load_policy(out)
+    policy = trained_policy.load_policy(out)
     again = evaluate(ENV, [policy], 2, TINY["env_kwargs"])
     assert again["returns"] == json.loads((out / "eval.json").read_text())["returns"]
     assert f"-> {out}" in proc.stdout
@@ -74,7 +74,7 @@ def test_train_end_to_end_subprocess(tmp_path):
 def _interrupted_run(config: Path, out: Path, monkeypatch, at: int = 2 * ROLLOUT + 20) -> None:
     """A run interrupted ``at`` steps in (by default 20 steps into its third rollout, after
     the checkpoint at 128)."""
-    real_step = ppo.TrainingCallback._on_step
+    real_step = callbacks.TrainingCallback._on_step
 
     def interrupting(self):
         if self.num_timesteps >= at:
@@ -82,7 +82,7 @@ def _interrupted_run(config: Path, out: Path, monkeypatch, at: int = 2 * ROLLOUT
         return real_step(self)
 
     with monkeypatch.context() as m:
-        m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
+        m.setattr(callbacks.TrainingCallback, "_on_step", interrupting)
         assert train.main(_args(config, out)) == 130
 
 

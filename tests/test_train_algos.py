@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT))
 import goal_env  # noqa: E402
 from agents.training import train  # noqa: E402
 
-from agents.training import ppo  # noqa: E402
+from agents.training import callbacks, ppo, trained_policy  # noqa: E402
 from agents.evaluation.scoring import evaluate  # noqa: E402
 from agents.training.hyperparams import DEFAULT_FILE, PPOConfig, block_keys  # noqa: E402
 from agents.training.validation import read_rows  # noqa: E402
@@ -52,7 +52,7 @@ def _args(config: Path, out: Path, algo: str, env: str = ENV, *extra) -> list[st
 
 
 def _params(zip_path: Path) -> dict:
-    policy = ppo.load_policy(zip_path)
+    policy = trained_policy.load_policy(zip_path)
     return {k: v.detach().numpy().copy() for k, v in policy.model.policy.state_dict().items()}
 
 
@@ -68,7 +68,7 @@ def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch)
     straight, out = tmp_path / "straight", tmp_path / "interrupted"
     # validating every rollout: the resumed run redoes the validations after its checkpoint
     assert train.main(_args(config, straight, "recurrent-ppo", ENV, "--eval-every", "64")) == 0
-    real_step = ppo.TrainingCallback._on_step
+    real_step = callbacks.TrainingCallback._on_step
 
     def interrupting(self):
         if self.num_timesteps >= 2 * ROLLOUT + 20:  # 20 steps into the third rollout
@@ -76,7 +76,7 @@ def test_recurrent_ppo_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch)
         return real_step(self)
 
     with monkeypatch.context() as m:
-        m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
+        m.setattr(callbacks.TrainingCallback, "_on_step", interrupting)
         assert train.main(_args(config, out, "recurrent-ppo", ENV, "--eval-every", "64")) == 130
     assert [r["steps"] for r in read_rows(out / "validation.csv")] == [64, 128]
     ckpt = ppo.latest_checkpoint(out)
@@ -99,7 +99,7 @@ def test_resume_without_the_lstm_states_is_not_exact(tmp_path, monkeypatch):
     config = _config(tmp_path)
     straight, out = tmp_path / "straight", tmp_path / "interrupted"
     assert train.main(_args(config, straight, "recurrent-ppo")) == 0
-    real_step = ppo.TrainingCallback._on_step
+    real_step = callbacks.TrainingCallback._on_step
 
     def interrupting(self):
         if self.num_timesteps >= 2 * ROLLOUT + 20:
@@ -107,7 +107,7 @@ def test_resume_without_the_lstm_states_is_not_exact(tmp_path, monkeypatch):
         return real_step(self)
 
     with monkeypatch.context() as m:
-        m.setattr(ppo.TrainingCallback, "_on_step", interrupting)
+        m.setattr(callbacks.TrainingCallback, "_on_step", interrupting)
         assert train.main(_args(config, out, "recurrent-ppo")) == 130
     import pickle
 
@@ -127,7 +127,7 @@ def test_dict_observations_get_the_multi_input_policy_and_only_observation_norma
     config = _config(tmp_path)
     out = tmp_path / "run"
     assert train.main(_args(config, out, algo, GOAL)) == 0
-    loaded = ppo.load_policy(out)
+    loaded = trained_policy.load_policy(out)
     assert type(loaded.model.policy).__name__ == {"ppo": "MultiInputActorCriticPolicy",
                                                   "recurrent-ppo": "RecurrentMultiInputActorCriticPolicy"}[algo]
     assert PPOConfig.from_file(config, GOAL, algo).for_spaces(algo, loaded.model.observation_space).policy == policy
@@ -141,7 +141,7 @@ def test_dict_observations_get_the_multi_input_policy_and_only_observation_norma
     loaded.start(3)
     assert loaded.act(obs, {}).shape == (3, 2)
     # the evaluation reproduces what train.py wrote, through the same policy object
-    again = evaluate(GOAL, [ppo.load_policy(out)], 2, {})
+    again = evaluate(GOAL, [trained_policy.load_policy(out)], 2, {})
     assert again["returns"] == json.loads((out / "eval.json").read_text())["returns"]
     # the default: four validations a run in whole rollouts (every 64 steps of 192) and the final model's
     rows = (out / "validation.csv").read_text().splitlines()
@@ -153,7 +153,7 @@ def test_recurrent_policy_carries_its_state_and_restarts_it(tmp_path):
     config = _config(tmp_path)
     out = tmp_path / "run"
     assert train.main(_args(config, out, "recurrent-ppo", GOAL, "--timesteps", "64")) == 0
-    policy = ppo.load_policy(out / "best")
+    policy = trained_policy.load_policy(out / "best")
     assert policy.recurrent and policy.name == "recurrent-ppo"
     rng = np.random.default_rng(0)
     seq = [{"observation": rng.normal(0, 100, (3, 2)).astype(np.float32),
@@ -170,7 +170,7 @@ def test_recurrent_policy_carries_its_state_and_restarts_it(tmp_path):
     policy.start(3)
     for o in seq[:3]:
         policy.act(o, {})
-    fresh = ppo.load_policy(out / "best")
+    fresh = trained_policy.load_policy(out / "best")
     fresh.start(3)
     restarted = policy.act(seq[3], {}, episode_start=np.array([False, True, False]))
     np.testing.assert_array_equal(restarted[1], fresh.act(seq[3], {})[1])
@@ -224,7 +224,7 @@ def test_goal_conditioned_drop_env_trains_and_logs_its_goal_scalars(algo, tmp_pa
                                       {**shape, **policy}}))
     out = tmp_path / "run"
     assert train.main(_args(config, out, algo, "drop_env/DropShape-v1")) == 0
-    loaded = ppo.load_policy(out)
+    loaded = trained_policy.load_policy(out)
     assert "MultiInput" in type(loaded.model.policy).__name__
     assert set(loaded.normalize.obs_rms) == {"observation"}
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

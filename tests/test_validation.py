@@ -18,7 +18,7 @@ import goal_env  # noqa: E402
 from agents.training import train  # noqa: E402
 
 from agents.policies import constant_reference  # noqa: E402
-from agents.training import ppo, validation  # noqa: E402
+from agents.training import ppo, trained_policy, validation  # noqa: E402
 from agents.evaluation.scoring import EVAL_SEED  # noqa: E402
 
 ENV = "drop_env/DropLocking-v0"
@@ -44,7 +44,7 @@ def _run(config: Path, out: Path, env: str, *extra) -> None:
 
 
 def _params(path: Path) -> dict:
-    model = ppo.load_policy(path).model
+    model = trained_policy.load_policy(path).model
     return {k: v.detach().numpy().copy() for k, v in model.policy.state_dict().items()}
 
 
@@ -80,7 +80,7 @@ def test_best_model_is_the_best_validation_and_scores_its_row(tmp_path):
     assert json.loads((out / "best" / "best.json").read_text()) == best
     assert json.loads((out / "train.json").read_text())["best_validation"] == best
     # best/ loads as a policy and validates to its row again (deterministic, same seeds)
-    again = validation.Validator(GOAL, {}, 3).run(ppo.load_policy(out / "best"))
+    again = validation.Validator(GOAL, {}, 3).run(trained_policy.load_policy(out / "best"))
     assert again == {k: v for k, v in best.items() if k != "steps"}
     # the goal env's success and task score reach the row
     assert 0 < best["task_score"] < 1 and 0 <= best["success_rate"] <= 1
@@ -99,7 +99,7 @@ class _Scripted:
 
 def test_best_is_replaced_only_by_a_strictly_higher_return(tmp_path, monkeypatch):
     saved = []
-    monkeypatch.setattr(ppo, "save_final", lambda d, model: saved.append(model.num_timesteps))
+    monkeypatch.setattr(trained_policy, "save_final", lambda d, model: saved.append(model.num_timesteps))
 
     class Model:
         num_timesteps = 0

@@ -25,6 +25,15 @@ def _tuples(value):
     return value
 
 
+def plain(value):
+    """YAML/JSON-safe: tuples as lists."""
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    return value
+
+
 def parse_env_kwargs(text: str | dict | None) -> dict:
     """``'{"target_ratio": 4}'`` (JSON) or ``'target_ratio=4 a_range=[0,6]'`` (key=value
     pairs, values read as JSON, else kept as strings) as a dict."""

@@ -15,7 +15,7 @@ import numbers
 
 import numpy as np
 
-from agents.evaluation.env_factory import UserError
+from agents.evaluation.env_factory import UserError, plain
 from agents.evaluation.rollouts import run_episodes
 from agents.evaluation.stats import iqm
 
@@ -54,7 +54,7 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
     out = summarize([r.returns for r in runs])
     steps = np.concatenate([r.lengths for r in runs])
     out.update({
-        "policy": policies[0].name, "env": env_id, "env_kwargs": {k: _jsonable(v) for k, v in (env_kwargs or {}).items()},
+        "policy": policies[0].name, "env": env_id, "env_kwargs": plain(dict(env_kwargs or {})),
         "returns": [r.returns.tolist() for r in runs],
         "task_per_step": float(np.mean(np.concatenate([r.task_per_step for r in runs]))),
         "mean_length": float(steps.mean()),
@@ -69,7 +69,3 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
     if forcing is not None:
         out["forcing"] = {"a": forcing[0], "f": forcing[1]}
     return out
-
-
-def _jsonable(v):
-    return list(map(_jsonable, v)) if isinstance(v, tuple) else v

@@ -91,7 +91,7 @@ def train_run(run_dir: Path, env_id: str, seed: int, timesteps: int | None, epis
 def run_all(cache: Path, seeds: int, episodes: int, timesteps: int | None, sweep: bool) -> None:
     from agents import policies as baselines
     from agents.evaluation.scoring import evaluate
-    from agents.training.ppo import load_policy
+    from agents.training.trained_policy import load_policy
 
     for env_id in IDS:
         d = cache / short(env_id)
@@ -165,7 +165,7 @@ def tuned_dirs(cache: Path, env_id: str, variant: str, seeds: int) -> list[Path]
 def tuned_runs(cache: Path, seeds: int, timesteps: int, episodes: int) -> None:
     """The selected variant of each id over all seeds, scored like the default."""
     from agents.evaluation.scoring import evaluate
-    from agents.training.ppo import load_policy
+    from agents.training.trained_policy import load_policy
 
     for env_id in IDS:
         variant = selected_variant(cache, env_id)

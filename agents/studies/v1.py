@@ -236,7 +236,7 @@ def train_command(plan: Plan, env_id: str, algo: str, seed: int) -> list[str] | 
 
 def evaluate_learner(plan: Plan, env_id: str, algo: str, progress: bool = True) -> None:
     from agents.evaluation.scoring import evaluate
-    from agents.training.ppo import load_policy
+    from agents.training.trained_policy import load_policy
 
     dirs = [run_dir(plan, env_id, algo, s) for s in range(plan.seeds)]
     models = [x / "best" if (x / "best" / "model.zip").exists() else x for x in dirs]

@@ -1,5 +1,4 @@
-"""PPO and RecurrentPPO on a drop env: construction, checkpoints that resume exactly, and
-trained runs as policies.
+"""PPO and RecurrentPPO on a drop env: construction, and checkpoints that resume exactly.
 
 A checkpoint is taken at the start of a rollout (just after an update), where everything
 that decides the rest of the run is: the model and its optimiser (``model.zip``, which
@@ -11,9 +10,8 @@ logged so far and, for RecurrentPPO, the LSTM states the next rollout starts fro
 Restoring all of it continues the run as if it had never stopped: the parameters after a
 resume equal those of an uninterrupted run (tests/test_train.py checks this).
 
-:func:`load_policy` turns a run folder, its ``best/`` folder, a checkpoint or a model
-.zip into a policy with the protocol of :mod:`agents.baselines` (``name``,
-``start(n, env)``, ``act(obs, info)``).
+A trained run as a policy is :mod:`agents.training.trained_policy`; the callback that
+logs, shows progress and checkpoints during training is :mod:`agents.training.callbacks`.
 """
 from __future__ import annotations
 
@@ -26,23 +24,14 @@ import random
 import shutil
 from pathlib import Path
 
-# OpenMP's worker threads spin for a while after each parallel region before they sleep;
-# with as many workers as cores, torch's spin between its calls (the policy's forward
-# passes, the updates) and take the cores from the simulator's threads, which run in
-# between. Passive waiting hands the cores back at once. The OpenMP runtime reads this
-# when it loads, with torch: set it before torch is imported.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import numpy as np
+import torch
+from sb3_contrib import RecurrentPPO
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from sb3_contrib import RecurrentPPO  # noqa: E402
-from stable_baselines3 import PPO  # noqa: E402
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
-from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
-
-from agents.evaluation.env_factory import UserError  # noqa: E402
-from agents.training.hyperparams import PPOConfig, check_algo  # noqa: E402
-from agents.evaluation.task_info import INFO_SCALARS, score_key  # noqa: E402
+from agents.evaluation.env_factory import UserError
+from agents.training.hyperparams import PPOConfig, check_algo
 
 CHECKPOINTS = "checkpoints"
 LATEST = "latest"  # a file naming the newest complete checkpoint folder
@@ -281,6 +270,14 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     return next((p for p in checkpoints(run_dir) if checkpoint_problem(p) is None), None)
 
 
+def finished_steps(run_dir: Path) -> int | None:
+    """The env steps of a run that train.py finished (its train.json), else None."""
+    try:
+        return int(json.loads((Path(run_dir) / "train.json").read_text())["timesteps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tuple[PPO, list[dict], dict]:
     """The model with its env and RNGs as they were at the checkpoint ``path``, the
     episodes logged so far and the checkpoint's state.json."""
@@ -319,151 +316,3 @@ def load_latest(run_dir: Path, device: str, tensorboard_log: str | None, log=pri
     if problems:
         raise CheckpointError(f"no checkpoint of {run_dir} is usable ({'; '.join(problems)})")
     return None
-
-
-class TrainingCallback(BaseCallback):
-    """Logs finished training episodes, shows a tqdm bar, checkpoints every ``every``
-    steps (rounded up to whole rollouts, at a rollout's start) and logs the task's own
-    scalars to TensorBoard each rollout: ``task/score`` (the env's task score),
-    ``task/dominant_lobes``, ``task/measured_ratio`` (where the info has them) and
-    ``task/success_rate`` (``is_success`` at the end of the rollout's episodes)."""
-
-    def __init__(self, run_dir: Path, total: int, every: int, episodes: list[dict], extra_state,
-                 progress: bool = True, desc: str = "PPO"):
-        super().__init__()
-        self.run_dir, self.total, self.every = Path(run_dir), total, every
-        self.episodes, self.extra_state, self.progress, self.desc = episodes, extra_state, progress, desc
-        self.last_checkpoint = None
-        self.bar = None
-        self._sums, self._counts, self._successes = {}, {}, []
-
-    def _on_training_start(self) -> None:
-        self.last_checkpoint = self.num_timesteps
-        if self.progress:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc=self.desc,
-                            dynamic_ncols=True, mininterval=1.0)
-
-    def _on_rollout_start(self) -> None:
-        if self.num_timesteps - self.last_checkpoint >= self.every:
-            save_checkpoint(self.run_dir, self.model, self.episodes, self.extra_state(), at_rollout_start=True)
-            self.last_checkpoint = self.num_timesteps
-        self._sums, self._counts, self._successes = {}, {}, []
-
-    def _add(self, name: str, value) -> None:
-        self._sums[name] = self._sums.get(name, 0.0) + float(value)
-        self._counts[name] = self._counts.get(name, 0) + 1
-
-    def _on_step(self) -> bool:
-        for info in self.locals["infos"]:
-            key = score_key(info)
-            if key is not None:
-                self._add("score", info[key])
-            for name in INFO_SCALARS:
-                if name in info:
-                    self._add(name, info[name])
-            ep = info.get("episode")
-            if ep is not None:
-                self.episodes.append({"timesteps": self.num_timesteps, "return": float(ep["r"]), "length": int(ep["l"])})
-                if "is_success" in info:
-                    self._successes.append(bool(info["is_success"]))
-        if self.bar is not None:
-            self.bar.update(self.num_timesteps - self.bar.n)
-            if self.episodes and self.n_calls % 20 == 0:
-                recent = [e["return"] for e in self.episodes[-32:]]
-                self.bar.set_postfix(episode_return=f"{np.mean(recent):.1f}", refresh=False)
-        return True
-
-    def _on_rollout_end(self) -> None:
-        for name, total in self._sums.items():
-            self.logger.record(f"task/{name}", total / self._counts[name])
-        if self._successes:
-            self.logger.record("task/success_rate", float(np.mean(self._successes)))
-
-    def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-class TrainedPolicy:
-    """A trained PPO or RecurrentPPO model acting deterministically over a batch of n
-    episodes, with the protocol of agents.baselines (``name``, ``start(n, env)``,
-    ``act(obs, info) -> (n, 2)``): observations (a Box array or a dict of arrays)
-    normalised with the training statistics (frozen); for RecurrentPPO the LSTM states of
-    the n members carried from step to step, zero at :meth:`start`.
-
-    ``act(obs, info, episode_start=mask)`` starts the LSTM state afresh for the members
-    of ``mask`` (a member whose episode was reset by an autoresetting env); the protocol's
-    callers run one episode per member and need not pass it."""
-
-    def __init__(self, model, normalize: VecNormalize | None, name: str | None = None):
-        self.model, self.normalize = model, normalize
-        self.recurrent = isinstance(model, RecurrentPPO)
-        self.name = name or algo_of(model)
-        self._state, self._starts = None, None
-
-    def start(self, n: int, env=None) -> None:
-        self._state, self._starts = None, np.ones(int(n), bool)
-
-    def act(self, obs, info=None, episode_start=None) -> np.ndarray:
-        if self.normalize is not None:
-            obs = self.normalize.normalize_obs(obs)
-        if not self.recurrent:
-            actions, _ = self.model.predict(obs, deterministic=True)
-            return actions
-        n = len(next(iter(obs.values()))) if isinstance(obs, dict) else len(obs)
-        if self._starts is None or len(self._starts) != n:
-            self.start(n)
-        starts = self._starts if episode_start is None else self._starts | np.asarray(episode_start, bool)
-        actions, self._state = self.model.predict(obs, state=self._state, episode_start=starts, deterministic=True)
-        self._starts = np.zeros(n, bool)
-        return actions
-
-
-PPOPolicy = TrainedPolicy  # the name this class had before RecurrentPPO
-
-
-def _resolve_model_path(path: Path) -> Path:
-    if path.is_dir() and not (path / "model.zip").exists():
-        ckpt = latest_checkpoint(path)
-        if ckpt is None:
-            raise UserError(f"{str(path)!r} holds neither model.zip nor a checkpoint; give a train.py run folder "
-                            f"(or its best/ folder)")
-        path = ckpt
-    zip_path = path / "model.zip" if path.is_dir() else path
-    if not zip_path.exists():
-        raise UserError(f"{str(zip_path)!r} does not exist; give a train.py run folder, its best/ folder or a model .zip")
-    return zip_path
-
-
-def load_policy(path: str | Path, device: str = "cpu", name: str | None = None) -> TrainedPolicy:
-    """The policy of a train.py run folder (its final model, else its latest checkpoint),
-    its ``best/`` folder (the best validated model), a checkpoint folder or a model .zip
-    (with vecnormalize.pkl beside it if it was normalised); PPO or RecurrentPPO, as the
-    .zip says. ``name`` defaults to the algorithm (``ppo``, ``recurrent-ppo``)."""
-    zip_path = _resolve_model_path(Path(path))
-    cls = RecurrentPPO if algo_of_zip(zip_path) == "recurrent-ppo" else PPO
-    model = cls.load(zip_path, device=device)
-    normalize = None
-    stats = zip_path.parent / "vecnormalize.pkl"
-    env_pkl = zip_path.parent / "env.pkl"
-    if stats.exists():
-        with open(stats, "rb") as fh:
-            normalize = pickle.load(fh)
-    elif env_pkl.exists():  # a checkpoint keeps the statistics in its env snapshot
-        with open(env_pkl, "rb") as fh:
-            normalize = pickle.load(fh)["normalize"]
-    if normalize is not None:
-        normalize.training = False
-    return TrainedPolicy(model, normalize, name)
-
-
-def save_final(run_dir: Path, model: PPO) -> None:
-    """The model and its VecNormalize statistics (without the env) into ``run_dir``."""
-    model.save(Path(run_dir) / "model.zip")
-    norm = model.get_vec_normalize_env()
-    if norm is not None:
-        with open(Path(run_dir) / "vecnormalize.pkl", "wb") as fh:
-            pickle.dump(norm, fh)
-

@@ -24,12 +24,12 @@ Writes into the run folder (``--out``, default runs/<env>-<algo>-s<seed>-<time>/
 Every --eval-every env steps (default: four times a run, in whole rollouts, fewer where
 episodes are so long that validating would cost over a quarter of training) and at the end
 the policy is validated deterministically on --val-episodes episodes seeded 500000 + e
-(agents.validation), disjoint from the training seeds and the test seeds of
+(agents.training.validation), disjoint from the training seeds and the test seeds of
 agents.evaluate; validation does not change training. The final model is then evaluated
 on the test seeds and, with --baseline (the default), compared with the best constant
 forcing of a small grid over the action box (cached in <out's parent>/cache/).
 
-The hyperparameters come from agents/hyperparams.yml (or --config): the block of the env
+The hyperparameters come from agents/training/hyperparams.yml (or --config): the block of the env
 id (``recurrent-ppo:<id>`` for --algo recurrent-ppo); --timesteps and --n-envs override
 theirs. A Dict observation (goal-conditioned env) gets the algorithm's MultiInput policy.
 --resume continues from the newest checkpoint that loads (falling back to the one before
@@ -50,12 +50,8 @@ import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-# before torch loads its OpenMP runtime: see agents/ppo.py (idle OpenMP threads would spin
-# between torch's calls and take the cores from the simulator)
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs  # noqa: E402
-from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig  # noqa: E402
+from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id, make_vec_env, parse_env_kwargs, plain
+from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig
 
 
 @dataclass
@@ -101,15 +97,6 @@ def parse_args(argv=None) -> tuple[Args, set[str]]:
     given = {f.name for f in fields(Args)
              if {"--" + f.name.replace("_", "-"), "--no-" + f.name.replace("_", "-")} & flags}
     return Args(**vars(p.parse_args(argv))), given
-
-
-def _plain(value):
-    """YAML/JSON-safe: tuples as lists."""
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
 
 
 def _check_common(args: Args) -> None:
@@ -186,23 +173,15 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
     import drop_env
 
     return {
-        "env": args.env, "algo": args.algo, "env_kwargs": _plain(env_kwargs), "timesteps": cfg.n_timesteps,
+        "env": args.env, "algo": args.algo, "env_kwargs": plain(env_kwargs), "timesteps": cfg.n_timesteps,
         "seed": args.seed, "out": out, "device": args.device, "checkpoint_every": args.checkpoint_every,
         "eval_every": args.eval_every, "val_episodes": args.val_episodes,
         "eval_episodes": args.eval_episodes, "baseline": args.baseline, "config_file": args.config,
-        "hyperparams": _plain(cfg.to_dict()), "command": " ".join(sys.argv),
+        "hyperparams": plain(cfg.to_dict()), "command": " ".join(sys.argv),
         "versions": {"python": platform.python_version(), "drop_env": getattr(drop_env, "__version__", "0.1.0"),
                      "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
                      "sb3_contrib": sb3_contrib.__version__, "torch": str(torch.__version__)},
     }
-
-
-def finished_steps(run_dir: Path) -> int | None:
-    """The env steps of a run that train.py finished (its train.json), else None."""
-    try:
-        return int(json.loads((Path(run_dir) / "train.json").read_text())["timesteps"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
 
 
 def _interrupt(signum, frame):
@@ -217,6 +196,8 @@ def main(argv=None) -> int:
     try:
         run = resolve(args, given)
         if args.resume:
+            from agents.training.ppo import finished_steps
+
             done = finished_steps(args.resume)
             if done is not None and done >= run["timesteps"]:
                 if done > run["timesteps"]:
@@ -244,9 +225,11 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     import torch
     import yaml
 
-    from agents.training import ppo
-    from agents.training.curves import plot_runs
     from agents.evaluation.scoring import evaluate
+    from agents.training import ppo
+    from agents.training.callbacks import TrainingCallback
+    from agents.training.curves import plot_runs
+    from agents.training.trained_policy import TrainedPolicy, save_final
     from agents.training.validation import VALIDATION_CSV, ValidationCallback, Validator, every_default, read_rows
 
     run_dir = Path(run["out"])
@@ -285,9 +268,9 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     t0 = time.perf_counter()
     every = -(-run["checkpoint_every"] // cfg.rollout_steps) * cfg.rollout_steps
     name = ppo.TB_NAMES[algo]
-    callback = ppo.TrainingCallback(run_dir, total, every, episodes,
-                                    lambda: {"wall_s": wall_before + time.perf_counter() - t0, "total": total},
-                                    progress=progress, desc=name)
+    callback = TrainingCallback(run_dir, total, every, episodes,
+                                lambda: {"wall_s": wall_before + time.perf_counter() - t0, "total": total},
+                                progress=progress, desc=name)
     validation = ValidationCallback(Validator(run["env"], env_kwargs, run["val_episodes"]), run_dir,
                                     -(-run["eval_every"] // cfg.rollout_steps) * cfg.rollout_steps, rows)
     # SIGTERM (a kill from a scheduler) ends the run like Ctrl-C: the last checkpoint stands
@@ -312,7 +295,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     wall = wall_before + time.perf_counter() - t0
     # the end is a checkpoint too, so --resume --timesteps <more> extends a finished run
     ppo.save_checkpoint(run_dir, model, episodes, {"wall_s": wall, "total": total})
-    ppo.save_final(run_dir, model)
+    save_final(run_dir, model)
     ppo.write_episodes(run_dir / "episodes.csv", episodes)
     plot_runs({name: [episodes]}, run_dir / "learning_curve.png", f"{run['env']} seed {run['seed']}")
     best = validation.best
@@ -322,7 +305,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
                "validations": len(validation.rows), "best_validation": best}
     result = reference = None
     if run["eval_episodes"]:
-        policy = ppo.TrainedPolicy(model, model.get_vec_normalize_env())
+        policy = TrainedPolicy(model, model.get_vec_normalize_env())
         result = evaluate(run["env"], [policy], run["eval_episodes"], env_kwargs, progress=progress)
         (run_dir / "eval.json").write_text(json.dumps(result, indent=2))
         summary.update(eval_mean=result["mean"], eval_std=result["std"], eval_iqm=result["iqm"])

@@ -114,7 +114,8 @@ class ValidationCallback(BaseCallback):
 
     def validate(self) -> dict:
         """Validate the model now (unless this step already was), log it, keep it if best."""
-        from agents.training.ppo import TrainedPolicy, rng_state, save_final, set_rng_state
+        from agents.training.ppo import rng_state, set_rng_state
+        from agents.training.trained_policy import TrainedPolicy, save_final
 
         if self.rows and self.rows[-1]["steps"] == self.model.num_timesteps:
             return self.rows[-1]

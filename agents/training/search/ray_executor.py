@@ -43,6 +43,7 @@ import yaml
 
 from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id
 from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
+from agents.training.launch import child_env, train_command
 
 ROOT = Path(__file__).resolve().parents[3]
 # The step size, and two things the tuning sweep of docs/BASELINES.md varies: the horizon
@@ -202,8 +203,7 @@ def trial(config: dict, setup: Setup) -> None:
     if tune.get_checkpoint() is not None:
         _restore(tune.get_checkpoint(), run_dir)
     cmd = _command(setup, hp, seed, run_dir)
-    env = {**os.environ, "NUMBA_NUM_THREADS": str(setup.cpus)}
-    proc = subprocess.Popen([sys.executable, "-m", "agents.training.train", *cmd, "--no-progress"], cwd=ROOT, env=env,
+    proc = subprocess.Popen(train_command(*cmd, "--no-progress"), env=child_env(NUMBA_NUM_THREADS=str(setup.cpus)),
                             preexec_fn=_die_with_parent)
     seen = None
     while proc.poll() is None:
