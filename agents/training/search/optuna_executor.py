@@ -1,5 +1,6 @@
-"""Tune PPO or RecurrentPPO hyperparameters with a fixed budget: Optuna's TPE sampler, each
-trial one train.py run, scored on the validation seeds.
+"""The hyperparameter search run here, by Optuna's TPE sampler with a fixed budget.
+
+Each trial is one training run, scored on the validation seeds.
 
     python -m agents.search --id drop_env/DropPolygon-v1 --algo ppo --trials 6 --timesteps 15000
     python -m agents.search --id drop_env/DropShape-v1 --algo recurrent-ppo --trials 8 --timesteps 20000
@@ -7,9 +8,9 @@ trial one train.py run, scored on the validation seeds.
 The budget is fixed before the search starts: ``--trials`` runs of ``--timesteps`` env steps
 each, all with training seed ``--seed`` (the differences between trials are the
 hyperparameters'), every other setting the env's block of ``--config``. A trial draws
-from ``SPACES[algo]`` (the step size, the horizon, the entropy bonus, the initial
-exploration width, the clipping, and for RecurrentPPO the LSTM's width), trains with
-train.py in ``OUT/<slug>/trial-NNN/`` (a complete run folder: validation.csv, best/) and is
+from the search space (``--space``, default ``SPACES[algo]``:
+:mod:`agents.training.search.space`), trains (:mod:`agents.training.search.trial`) in
+``OUT/<slug>/trial-NNN/`` (a complete run folder: validation.csv, best/) and is
 scored by its best validation's mean return (``--val-episodes`` deterministic episodes on
 the validation seeds 500000 + e, never the test seeds): the return of the model its
 ``best/`` holds. No trial is stopped early: each costs the same.
@@ -20,7 +21,7 @@ that finished before it, so the same command gives the same trials. The study li
 a trial it was in the middle of resuming from its run's last checkpoint (train.py
 --resume, which continues exactly). ``OUT/<slug>.json`` holds every trial (its
 hyperparameters, score, validation rows, wall time) and the winner, with the block to
-put into agents/hyperparams.yml. Exit status: 0 done, 2 bad input.
+put into agents/training/hyperparams.yml. Exit status: 0 done, 2 bad input.
 """
 from __future__ import annotations
 
@@ -34,42 +35,28 @@ import yaml
 
 from agents.evaluation.env_factory import UserError, check_env_id
 from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig, block_keys
+from agents.training.search.space import block, check_space, read_space
+from agents.training.search.trial import Trial, arguments, outcome
 
 OUT = Path("runs/results/search")
-# name: (kind, arguments); kinds: log (log-uniform float), float (uniform), choice
-COMMON = {
-    "learning_rate": ("log", (1.0e-4, 3.0e-3)),
-    "gamma": ("choice", (0.9, 0.95, 0.98, 0.99)),
-    "ent_coef": ("choice", (0.0, 1.0e-3, 1.0e-2)),
-    "clip_range": ("choice", (0.1, 0.2, 0.3)),
-    "log_std_init": ("float", (-2.0, 0.0)),  # the initial exploration width, in policy_kwargs
-}
-SPACES = {"ppo": COMMON, "recurrent-ppo": {**COMMON, "lstm_hidden_size": ("choice", (16, 32, 64))}}
-POLICY_KWARGS = ("log_std_init", "lstm_hidden_size")  # drawn names that go into policy_kwargs
 
 
 def slug(env_id: str, algo: str) -> str:
     return f"{env_id.split('/')[-1]}-{algo}"
 
 
-def suggest(trial, algo: str) -> dict:
-    """The trial's draw from ``SPACES[algo]``."""
+def suggest(trial, space: dict) -> dict:
+    """The trial's draw from ``space``."""
     out = {}
-    for name, (kind, args) in SPACES[algo].items():
-        if kind == "log":
+    for name, dist in space.items():
+        (kind, args), = dist.items()
+        if kind == "loguniform":
             out[name] = trial.suggest_float(name, *args, log=True)
-        elif kind == "float":
+        elif kind == "uniform":
             out[name] = trial.suggest_float(name, *args)
         else:
             out[name] = trial.suggest_categorical(name, list(args))
     return out
-
-
-def block(base: PPOConfig, params: dict) -> dict:
-    """The hyperparameter block of a draw: ``base`` with the drawn values put in."""
-    plain = {k: v for k, v in params.items() if k not in POLICY_KWARGS}
-    policy_kwargs = {**base.policy_kwargs, **{k: v for k, v in params.items() if k in POLICY_KWARGS}}
-    return base.override(policy_kwargs=policy_kwargs, **plain).to_dict()
 
 
 def _sampler(seed: int, number: int, trials: int):
@@ -80,35 +67,24 @@ def _sampler(seed: int, number: int, trials: int):
     return optuna.samplers.TPESampler(seed=seed * 100_003 + number, n_startup_trials=startup)
 
 
-def _train(env_id: str, algo: str, hp: dict, run_dir: Path, timesteps: int, seed: int, val_episodes: int,
-           progress: bool) -> dict:
-    """Train (or resume) the trial's run; its train.json and validation rows."""
+def _train(trial: Trial, progress: bool) -> dict:
+    """Train (or resume) the trial's run here; what it wrote."""
     from agents.training import train
 
-    from agents.training.validation import VALIDATION_CSV, read_rows
-
-    run_dir.parent.mkdir(parents=True, exist_ok=True)
-    config = run_dir.parent / f"{run_dir.name}.yml"
-    own = block_keys(env_id, algo)[0]
-    if (run_dir / "config.yaml").exists():
-        code = train.main(["--resume", str(run_dir), "--no-progress" if not progress else "--progress"])
-    else:
-        config.write_text(yaml.safe_dump({own: hp}, sort_keys=False))
-        code = train.main(["--env", env_id, "--algo", algo, "--config", str(config), "--out", str(run_dir),
-                           "--timesteps", str(timesteps), "--seed", str(seed), "--val-episodes", str(val_episodes),
-                           "--eval-episodes", "0", "--no-baseline", "--checkpoint-every", str(max(1, timesteps // 4)),
-                           "--progress" if progress else "--no-progress"])
+    code = train.main([*arguments(trial), "--progress" if progress else "--no-progress"])
     if code == 130:
         raise KeyboardInterrupt
     if code != 0:
-        raise UserError(f"train.py failed on {run_dir} (exit status {code})")
-    return {"train": json.loads((run_dir / "train.json").read_text()), "validation": read_rows(run_dir / VALIDATION_CSV)}
+        raise UserError(f"the training of {trial.run_dir} failed (exit status {code})")
+    return outcome(trial.run_dir)
 
 
 def run_search(env_id: str, algo: str, trials: int, timesteps: int, seed: int = 0, out: Path = OUT,
-               config: str | Path = DEFAULT_FILE, val_episodes: int = 8, progress: bool = True) -> dict:
+               config: str | Path = DEFAULT_FILE, val_episodes: int = 8, progress: bool = True,
+               space: str | None = None) -> dict:
     """Run the search to ``trials`` finished trials (continuing a stored one) and return
-    the summary written to ``out/<slug>.json``."""
+    the summary written to ``out/<slug>.json``; ``space`` a search-space YAML file (default
+    ``SPACES[algo]``)."""
     import optuna
     from optuna.trial import TrialState
 
@@ -122,13 +98,16 @@ def run_search(env_id: str, algo: str, trials: int, timesteps: int, seed: int = 
         base = PPOConfig.from_file(config, env_id, algo).override(n_timesteps=timesteps)
     except ValueError as e:
         raise UserError(str(e)) from None
+    drawn = read_space(space, algo)
+    check_space(base, drawn)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     name = slug(env_id, algo)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = f"sqlite:///{(out / (name + '.db')).resolve()}"
     study = optuna.create_study(study_name=name, storage=storage, direction="maximize", load_if_exists=True)
-    setup = {"env": env_id, "algo": algo, "timesteps": timesteps, "seed": seed, "val_episodes": val_episodes}
+    setup = {"env": env_id, "algo": algo, "timesteps": timesteps, "seed": seed, "val_episodes": val_episodes,
+             **({"space": drawn} if space is not None else {})}
     stored = study.user_attrs.get("setup")
     if stored is None:
         study.set_user_attr("setup", setup)
@@ -147,13 +126,14 @@ def run_search(env_id: str, algo: str, trials: int, timesteps: int, seed: int = 
         else:
             study.sampler = _sampler(seed, len(study.trials), trials)
             trial = study.ask()
-            params = suggest(trial, algo)
+            params = suggest(trial, drawn)
             number, hp = trial.number, block(base, params)
             trial.set_user_attr("hyperparams", hp)
         run_dir = out / name / f"trial-{number:03d}"
         if progress:
             print(f"trial {number} ({len(done) + 1} of {trials}): {json.dumps(params)}", file=sys.stderr)
-        result = _train(env_id, algo, hp, run_dir, timesteps, seed, val_episodes, progress)
+        result = _train(Trial(env_id, algo, hp, seed, run_dir, run_dir.parent / f"{run_dir.name}.yml", timesteps,
+                              max(1, timesteps // 4), eval_episodes=0, val_episodes=val_episodes), progress)
         score = max(r["mean_return"] for r in result["validation"])
         stored_trial = study.trials[number]
         study._storage.set_trial_user_attr(stored_trial._trial_id, "run", str(run_dir))
@@ -188,7 +168,8 @@ def summarize(study, base: PPOConfig, setup: dict, trials_dir: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.search", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m agents.search [--executor optuna]",
+                                description=__doc__.split("\n")[0] + " (--executor ray: on a Ray cluster)")
     p.add_argument("--id", "--env", dest="env", required=True, help="registered env id, e.g. drop_env/DropPolygon-v1")
     p.add_argument("--algo", default="ppo", help=f"{' or '.join(ALGOS)}")
     p.add_argument("--trials", type=int, default=6, help="trials (train.py runs) of the search")
@@ -196,12 +177,13 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0, help="seeds the sampler and every trial's training")
     p.add_argument("--val-episodes", type=int, default=8, help="validation episodes that score a trial")
     p.add_argument("--config", default=str(DEFAULT_FILE), help="hyperparameter YAML: the block the draws change")
+    p.add_argument("--space", default=None, help="search space YAML (default: agents.training.search.space.SPACES)")
     p.add_argument("--out", default=str(OUT), help="folder of the study (sqlite), its JSON and the trials' runs")
     p.add_argument("--progress", default=True, action=argparse.BooleanOptionalAction, help="show progress")
     args = p.parse_args(argv)
     try:
         summary = run_search(args.env, args.algo, args.trials, args.timesteps, args.seed, Path(args.out), args.config,
-                             args.val_episodes, args.progress)
+                             args.val_episodes, args.progress, args.space)
     except UserError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

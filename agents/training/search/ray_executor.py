@@ -1,16 +1,18 @@
-"""Tune PPO with Ray Tune: seeds × a hyperparameter search space, train.py's run as the trial.
+"""The hyperparameter search on Ray Tune: seeds × draws from the search space, one training
+run per trial, on a cluster or here.
 
-    python -m agents.tune                                     # DropLocking-v0, 4 variants x 2 seeds, here
-    python -m agents.tune --env drop_env/DropPolygon-v0 --samples 8 --seeds 3 --address auto
-    python -m agents.tune --space my_space.yml --timesteps 81920 --scheduler fifo
+    python -m agents.search --executor ray                    # the default env, 4 variants x 2 seeds, here
+    python -m agents.search --executor ray --env drop_env/DropPolygon-v0 --samples 8 --seeds 3 --address auto
+    python -m agents.search --executor ray --space my_space.yml --timesteps 81920 --scheduler fifo
 
-A variant is one draw from the search space (``--space``, a YAML file mapping PPO
-hyperparameters to ``{loguniform: [lo, hi]}``, ``{uniform: [lo, hi]}`` or ``{choice: [...]}``;
-default ``SPACE``) applied to the env's block of ``--config``; each variant runs with every
-seed 0..S-1 (the same draw for all its seeds). A trial is one ``python train.py`` run (its
-own process, 1 CPU and as many kernel threads), in ``OUT/trials/<variant>-s<seed>/``, a
-complete train.py run folder: ``agents.ppo.load_policy``, ``agents.evaluate`` and the
-readers of ``agents.results`` take it as they take any run.
+A variant is one draw from the search space (``--space``: :mod:`agents.training.search.space`,
+default ``SPACES[algo]``) applied to the env's block of ``--config``; each variant runs
+with every seed 0..S-1 (the same draw for all its seeds). A trial
+(:mod:`agents.training.search.trial`) is one training run in its own process
+(``python -m agents.training.train``, 1 CPU and as many kernel threads), in
+``OUT/trials/<variant>-s<seed>/``, a complete train.py run folder:
+``agents.training.trained_policy.load_policy``, ``agents.evaluate`` and the studies take
+it as they take any run.
 
 While a trial trains, each of its checkpoints is reported to Tune with the mean return of
 its latest training episodes: the ASHA scheduler stops the trials that trail at a quarter
@@ -29,7 +31,6 @@ import argparse
 import ctypes
 import hashlib
 import json
-import os
 import shutil
 import signal
 import subprocess
@@ -39,21 +40,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 
 from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id
-from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
+from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig
 from agents.training.launch import child_env, train_command
+from agents.training.search.space import block, check_space, read_space
+from agents.training.search.trial import Trial, arguments, outcome
 
-ROOT = Path(__file__).resolve().parents[3]
-# The step size, and two things the tuning sweep of docs/BASELINES.md varies: the horizon
-# (gamma) and exploration that holds an action (gSDE, its winner on DropLocking-v0).
-SPACE = {
-    "learning_rate": {"loguniform": [1.0e-4, 1.0e-3]},
-    "gamma": {"choice": [0.9, 0.95, 0.99]},
-    "use_sde": {"choice": [False, True]},
-}
-DISTRIBUTIONS = ("loguniform", "uniform", "choice")
 RECENT = 32  # training episodes the reported return averages
 METRIC = "episode_return"  # mean return of the RECENT latest training episodes
 POLL_S = 1.0  # how often a trial looks for a new checkpoint of its train.py
@@ -70,51 +63,12 @@ class Setup:
     checkpoint_every: int
     eval_episodes: int
     cpus: int
+    algo: str = "ppo"
 
 
 def variant_name(hp: dict) -> str:
     """A short stable name of a draw of hyperparameters."""
     return "v" + hashlib.sha256(json.dumps(hp, sort_keys=True).encode()).hexdigest()[:8]
-
-
-def read_space(path: str | None) -> dict:
-    """The search space: ``SPACE`` or the YAML file ``path``, checked."""
-    if path is None:
-        space = SPACE
-    else:
-        try:
-            space = yaml.safe_load(Path(path).read_text())
-        except (OSError, yaml.YAMLError) as e:
-            raise UserError(f"--space {path!r}: {e}") from None
-    names = {f for f in PPOConfig.__dataclass_fields__}
-    if not isinstance(space, dict) or not space:
-        raise UserError(f"--space {path!r} must map hyperparameters to distributions, e.g. "
-                        "learning_rate: {loguniform: [1.0e-4, 1.0e-3]}")
-    for name, dist in space.items():
-        if name not in names or name in ("n_timesteps", "env_kwargs"):
-            raise UserError(f"--space: {name!r} is not a PPO hyperparameter of agents/hyperparams.yml "
-                            f"(accepted: {sorted(names - {'n_timesteps', 'env_kwargs'})})")
-        if not (isinstance(dist, dict) and len(dist) == 1 and next(iter(dist)) in DISTRIBUTIONS):
-            raise UserError(f"--space: {name}: {dist!r} must be one of {{loguniform: [lo, hi]}}, "
-                            "{uniform: [lo, hi]}, {choice: [a, b, ...]}")
-        kind, values = next(iter(dist.items()))
-        ok = isinstance(values, list) and (len(values) >= 1 if kind == "choice" else len(values) == 2)
-        if not ok or (kind != "choice" and not all(isinstance(v, (int, float)) for v in values)):
-            raise UserError(f"--space: {name}: {kind} takes {'a list of values' if kind == 'choice' else '[lo, hi]'}, "
-                            f"not {values!r}")
-    return space
-
-
-def check_space(cfg: PPOConfig, space: dict) -> None:
-    """Every value of ``space`` (each choice, each end of a range) must make a valid block
-    with the rest of ``cfg``: a bad one is a message now, not a failed trial later."""
-    for name, dist in space.items():
-        for kind, values in dist.items():
-            for v in values:
-                try:
-                    cfg.override(**{name: v})
-                except (TypeError, ValueError) as e:
-                    raise UserError(f"--space: {name} = {v!r} ({kind}) does not fit the env's block: {e}") from None
 
 
 def _tune_space(space: dict):
@@ -176,19 +130,12 @@ def _restore(checkpoint, run_dir: Path) -> None:
 
 
 def _command(setup: Setup, hp: dict, seed: int, run_dir: Path) -> list[str]:
-    """train.py's arguments: continue the run in ``run_dir``, or start it."""
-    if (run_dir / "config.yaml").exists():
-        return ["--resume", str(run_dir)]
-    shutil.rmtree(run_dir, ignore_errors=True)  # a start that never got as far as its config
-    cfg_file = run_dir.parent / f"{variant_name(hp)}.yml"
-    cfg_file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cfg_file.with_suffix(f".{os.getpid()}.tmp")  # the variant's seeds may write it at once
-    tmp.write_text(yaml.safe_dump({setup.env: {**PPOConfig.from_file(setup.config, setup.env).to_dict(), **hp}},
-                                  sort_keys=False))
-    os.replace(tmp, cfg_file)
-    return ["--env", setup.env, "--seed", str(seed), "--config", str(cfg_file), "--out", str(run_dir),
-            "--timesteps", str(setup.timesteps), "--checkpoint-every", str(setup.checkpoint_every),
-            "--eval-episodes", str(setup.eval_episodes), "--no-baseline"]  # tune.json compares the trials
+    """train.py's arguments: continue the run in ``run_dir``, or start it (evaluated on the
+    test seeds: tune.json compares the trials)."""
+    base = PPOConfig.from_file(setup.config, setup.env, setup.algo)
+    return arguments(Trial(setup.env, setup.algo, block(base, hp), seed, run_dir,
+                           run_dir.parent / f"{variant_name(hp)}.yml", setup.timesteps, setup.checkpoint_every,
+                           setup.eval_episodes))
 
 
 def trial(config: dict, setup: Setup) -> None:
@@ -216,7 +163,7 @@ def trial(config: dict, setup: Setup) -> None:
             _report(run_dir, ckpt, below=setup.timesteps)
     if proc.returncode != 0:
         raise RuntimeError(f"train.py {' '.join(cmd)} exited with status {proc.returncode}")
-    evaluation = json.loads((run_dir / "eval.json").read_text())
+    evaluation = outcome(run_dir)["eval"]
     _report(run_dir, latest_checkpoint(run_dir), eval_mean=evaluation["mean"], eval_iqm=evaluation["iqm"],
             finished=True)
 
@@ -308,8 +255,9 @@ def tune_ppo(setup: Setup, space: dict, *, samples: int, seeds: int, scheduler: 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.search --executor ray", description=__doc__.split("\n")[0])
     p.add_argument("--env", default=DEFAULT_ENV, help=f"registered env id (default {DEFAULT_ENV})")
+    p.add_argument("--algo", default="ppo", help=f"{' or '.join(ALGOS)}")
     p.add_argument("--config", default=str(DEFAULT_FILE), help="hyperparameter YAML whose env block is varied")
-    p.add_argument("--space", default=None, help="search space YAML (default: agents.tune.SPACE)")
+    p.add_argument("--space", default=None, help="search space YAML (default: agents.training.search.space.SPACES)")
     p.add_argument("--samples", type=int, default=4, help="variants drawn from the space (default 4)")
     p.add_argument("--seeds", type=int, default=2, help="seeds per variant (default 2)")
     p.add_argument("--timesteps", type=int, default=None, help="env steps per trial (default: the block's)")
@@ -326,8 +274,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         check_env_id(args.env)
-        cfg = PPOConfig.from_file(args.config, args.env)
-        space = read_space(args.space)
+        cfg = PPOConfig.from_file(args.config, args.env, args.algo)
+        space = read_space(args.space, args.algo)
         check_space(cfg, space)
         for name in ("samples", "seeds", "checkpoint_every", "eval_episodes", "cpus_per_trial"):
             if getattr(args, name) < 1:
@@ -338,9 +286,9 @@ def main(argv=None) -> int:
     except (UserError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    out = Path(args.out or ROOT / "runs" / "results" / "tune" / args.env.split("/")[-1]).resolve()
+    out = Path(args.out or Path("runs", "results", "tune", args.env.split("/")[-1])).resolve()
     setup = Setup(args.env, str(Path(args.config).resolve()), str(out), timesteps, args.checkpoint_every,
-                  args.eval_episodes, args.cpus_per_trial)
+                  args.eval_episodes, args.cpus_per_trial, args.algo)
     report = tune_ppo(setup, space, samples=args.samples, seeds=args.seeds, scheduler=args.scheduler,
                       search_seed=args.search_seed, address=args.address)
     print(f"{len(report['trials'])} trials -> {out / 'tune.json'}")
