@@ -172,13 +172,12 @@ def test_agents_take_numpy_numbers():
     assert PPOConfig(n_envs=np.int64(2), n_steps=8, batch_size=16, gamma=np.float32(0.5)).n_envs == 2
 
 
-def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
-    """docs/BASELINES.md's prose comes from agents/results_report.md: every section of it
+def test_baselines_report_renders_from_cached_runs(tmp_path):
+    """docs/BASELINES.md's prose comes from agents/studies/results_report.md: every section of it
     renders from a cache of runs (synthetic numbers here)."""
-    from agents.studies import v0 as R
+    from agents.studies import report_v0 as R
     from agents.training.ppo import write_episodes
 
-    monkeypatch.setattr(R, "FIGURES", tmp_path / "figures")
     cache = tmp_path / "cache"
     ev = {"mean": 10.0, "std": 1.5, "iqm": 9.5, "median": 9.0, "seed_means": [9.0, 11.0], "seeds": 2, "episodes": 8,
           "returns": [[1.0] * 8] * 2, "task_per_step": 0.05, "blow_ups": 0, "seconds": 12.3}
@@ -199,7 +198,7 @@ def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
             (run / "train.json").write_text(train_json)
         for name in R.SWEEP:
             (sd / f"eval-{name.replace(' ', '-')}.json").write_text(json.dumps(ev))
-    text = R.report(cache, 2)
+    text = R.report(cache, 2, tmp_path / "figures")
     for piece in ("# Baselines: PPO against random", "## drop_env/DropLocking-v0 (default target: target_ratio=1)",
                   "| best constant (a′=8.00, f′=1.00) | 10.0 ± 1.5 |", "PPO, tuned: gamma 0.99 (2 seeds)",
                   "first exceeds 0.01 at step 57", "The grid search held each of 2 × 2 constant forcings",

@@ -132,7 +132,7 @@ def test_a_task_runs_as_many_numba_threads_as_it_has_cpus(cluster, cpus):
 def test_drop_env_agents_and_a_local_sweep_never_import_ray(tmp_path):
     code = textwrap.dedent(f"""
         import sys
-        import drop_env, agents, agents.studies.v0, agents.training.search.ray_executor, drop_env.cli
+        import drop_env, agents, agents.results, agents.search, agents.training.search.ray_executor, drop_env.cli
         from drop_env import Scene
         from drop_env.analysis.regime_map import Sweep, sweep_regimes
         from drop_env.analysis.case_runs import run_cases

@@ -58,7 +58,7 @@ def test_quick_report_is_marked_and_every_section_renders():
     assert text.count("![") == 13  # the map and twelve figures
 
 
-# -- docs/BASELINES.md's v1 part (agents/report_v1.py, agents/results_v1.py) -------------
+# -- docs/BASELINES.md's v1 part (agents/studies/report_v1.py, agents/studies/v1.py) -----
 def _v1_data(env_id="drop_env/DropShape-v1"):
     import json
 
@@ -185,7 +185,7 @@ def test_v1_plan_round_trips_through_its_command_and_runs_resume(tmp_path):
 def test_task_runner_waits_for_what_a_task_needs_and_reports_failures(tmp_path):
     import sys
 
-    from agents.studies.v1 import Task, run_tasks
+    from agents.studies.scheduler import Task, run_tasks
 
     mark = tmp_path / "order"
     py = lambda code: [sys.executable, "-c", code]  # noqa: E731
@@ -203,7 +203,7 @@ def test_task_runner_stops_on_sigterm_and_stops_its_tasks(tmp_path):
     import threading
     import time
 
-    from agents.studies.v1 import Task, run_tasks
+    from agents.studies.scheduler import Task, run_tasks
 
     mark = tmp_path / "second"
     slow = [sys.executable, "-c", "import time; time.sleep(30)"]
@@ -216,7 +216,7 @@ def test_task_runner_stops_on_sigterm_and_stops_its_tasks(tmp_path):
 
 
 def test_a_cached_result_is_recomputed_when_its_settings_change(tmp_path):
-    from agents.studies.v1 import cached
+    from agents.studies.cache import cached
 
     calls = []
     compute = lambda: calls.append(1) or {"value": len(calls)}  # noqa: E731

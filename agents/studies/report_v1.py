@@ -1,15 +1,14 @@
 """docs/BASELINES.md's v1 sections, from the per-id JSONs of the v1 study alone.
 
 The statistics are recomputed here from the per-episode returns and per-segment times
-(:mod:`agents.stats`, :mod:`agents.time_to_target`), so a change to them needs no rerun.
-The document keeps the v0 study below a marker line, as history: writing the v1 part
-leaves it as it is.
+(:mod:`agents.evaluation.stats`, :mod:`agents.evaluation.time_to_target`), so a change to
+them needs no rerun. The document keeps the v0 study below a marker line, as history:
+writing the v1 part leaves it as it is (:mod:`agents.studies.document`).
 """
 from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -17,19 +16,13 @@ import numpy as np
 from agents.evaluation import stats
 from agents.evaluation import time_to_target as ttt
 
-ROOT = Path(__file__).resolve().parents[2]
-DOC = ROOT / "docs" / "BASELINES.md"
-FIGURES = ROOT / "docs" / "figures"
-TEMPLATES = Path(__file__).with_name("results_report.md")
-V0_MARKER = "<!-- v0 study (history): python -m agents.results --set v0 -->"
+from agents.studies.document import split, templates, write_part  # noqa: F401  (split: the two parts, here too)
+
+OPEN_LOOP = ("best-constant", "oracle-constant", "open-loop-cma")  # what a learner must beat without feedback
 LABELS = {"random": "random", "best-constant": "best constant", "oracle-constant": "oracle constant (per target)",
           "open-loop-cma": "open-loop schedule (CMA-ES)", "quench-reenter": "quench and re-enter (feedback)",
           "ppo": "PPO", "recurrent-ppo": "RecurrentPPO"}
 LEARNERS = ("ppo", "recurrent-ppo")
-
-
-def templates() -> dict[str, str]:
-    return dict(re.findall(r"<!-- ([\w-]+) -->\n(.*?)\n<!-- end -->", TEMPLATES.read_text(), re.S))
 
 
 def _ci(d: dict | None, fmt: str = "{:.1f}") -> str:
@@ -41,7 +34,7 @@ def _ci(d: dict | None, fmt: str = "{:.1f}") -> str:
 
 def best_open_loop(policies: dict) -> str | None:
     """The open-loop baseline of the highest test mean (so the comparison favours it)."""
-    names = [n for n in ("best-constant", "oracle-constant", "open-loop-cma") if n in policies]
+    names = [n for n in OPEN_LOOP if n in policies]
     return max(names, key=lambda n: np.mean(policies[n]["returns"])) if names else None
 
 
@@ -65,7 +58,7 @@ def analyse(data: dict) -> dict:
     return out
 
 
-def section(data: dict, T: dict, figures: Path = FIGURES) -> list[str]:
+def section(data: dict, T: dict, figures: Path) -> list[str]:
     from agents.training.curves import plot_bands
 
     env_id, plan = data["env"], data["plan"]
@@ -105,7 +98,7 @@ def section(data: dict, T: dict, figures: Path = FIGURES) -> list[str]:
         lines.append("")
     if data["curves"]:
         refs = {f"{LABELS[n]} (test mean)": float(np.mean(data["policies"][n]["returns"]))
-                for n in ("random", "best-constant", "oracle-constant", "open-loop-cma") if n in data["policies"]}
+                for n in ("random", *OPEN_LOOP) if n in data["policies"]}
         fig = plot_bands({LABELS.get(k, k): v for k, v in data["curves"].items()},
                          figures / f"baselines_v1_{short}.png", T["v1-curves-title"].format(env_id=env_id), refs)
         lines += [T["v1-curves"].format(figure=fig.name), ""]
@@ -191,7 +184,7 @@ def _search(data: dict, T: dict) -> list[str]:
 
 
 def estimate_text(plan, est: dict) -> str:
-    """The plan's wall time, from :func:`agents.results_v1.estimate`: the baseline work of
+    """The plan's wall time, from :func:`agents.studies.v1_data.estimate`: the baseline work of
     all ids and the training runs shared over ``jobs`` processes."""
     rows = []
     total_base, total_train = 0.0, 0.0
@@ -210,7 +203,7 @@ def estimate_text(plan, est: dict) -> str:
     return "\n".join(rows)
 
 
-def render(data_dir: Path, ids, figures: Path = FIGURES) -> str:
+def render(data_dir: Path, ids, figures: Path) -> str:
     T = templates()
     lines = [T["v1-header"], ""]
     est = Path(data_dir) / "estimate.json"
@@ -227,16 +220,6 @@ def render(data_dir: Path, ids, figures: Path = FIGURES) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def split(text: str) -> tuple[str, str]:
-    """(the v1 part, the v0 history) of the document; a document without the marker is
-    all history (it predates the v1 study)."""
-    if V0_MARKER in text:
-        v1, v0 = text.split(V0_MARKER, 1)
-        return v1.rstrip() + "\n", v0.lstrip("\n")
-    return "", text
-
-
-def write(data_dir: Path, ids, doc: Path = DOC, figures: Path = FIGURES) -> Path:
-    history = split(doc.read_text())[1] if doc.exists() else ""
-    doc.write_text(render(data_dir, ids, figures) + "\n" + V0_MARKER + "\n\n" + history)
-    return doc
+def write(data_dir: Path, ids, doc: Path, figures: Path) -> Path:
+    """The v1 part of ``doc`` from the per-id JSONs in ``data_dir``, its figures into ``figures``."""
+    return write_part(doc, "v1", render(data_dir, ids, figures))
