@@ -12,6 +12,8 @@ step lasts 0.5 time units.
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
@@ -31,10 +33,12 @@ class _Task:
 
 
 class _Core:
-    """What the baselines read off the env: the action mapping (a′ = 3 + 3u, f′ = 0.775 +
-    0.225u) and the task's goals."""
+    """What the baselines and the achievability survey read off the env: the action mapping
+    (a′ = 3 + 3u, f′ = 0.775 + 0.225u), its box, the task's goals, a step's length and the
+    control cost (0.01 ((u₀ + 1) / 2)² a step)."""
 
     task = _Task()
+    config = SimpleNamespace(a_range=(0.0, 6.0), f_range=(0.55, 1.0), n_substeps=1, dt=DT, control_cost=0.01)
 
     @staticmethod
     def map_actions(u):

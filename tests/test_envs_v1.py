@@ -264,26 +264,53 @@ def test_v0_rollouts_are_not_within_tolerance_of_each_other():
         assert np.abs(np.diff(obs, axis=0)).max() > 1e3 * (V0_ATOL + V0_RTOL * np.abs(obs).max())
 
 
-def test_achievability_v1_reports_its_json(capsys):
-    """A tiny survey of every v1 id runs end to end and its last line holds the lists and
-    the shape task's ratio, consistent with its rows."""
+def test_achievability_v1_reports_its_json(capsys, monkeypatch):
+    """The v1 survey end to end on a fake env whose answers are known (tests/fake_shape.py:
+    the share of lobe k rises by 0.4 a step at the action SPOT[k] and halves elsewhere; the
+    two targets 2 and 3 hold 6 steps each): the polygon survey finds each target's spot
+    and no other lobe count, and on the goal-conditioned id the oracle earns both
+    segments where the best single constant earns one."""
     import json
 
-    from drop_env.envs import achievability
+    from drop_env.envs import achievability as A
+    from fake_shape import GOALS, STEPS, FakeShapeVectorEnv
 
-    achievability.main(["--id", "drop_env/DropLocking-v1", "--id", "drop_env/DropShape-v1", "--na", "2", "--nf", "2",
-                        "--random", "2", "--steps", "4", "--seeds", "2", "--shape-grid", "2", "2", "--json"])
+    poly, shape = "tests/FakePolygon-v1", "tests/FakeShape-v1"
+    for env_id in (poly, shape):
+        if env_id not in gym.registry:
+            gym.register(id=env_id, vector_entry_point=FakeShapeVectorEnv, max_episode_steps=STEPS)
+    monkeypatch.setitem(A.TASKS, poly, ("lobe_shares", (1, 2, 3, 4), "target_lobes"))
+    monkeypatch.setattr(A, "V1_IDS", (poly, shape))
+    monkeypatch.setattr(A, "POLYGON_V1", poly)
+    monkeypatch.setattr(A, "SHAPE_V1", shape)
+    A.main(["--id", shape, "--na", "5", "--nf", "5", "--random", "2", "--seeds", "2", "--shape-grid", "5", "5",
+            "--json"])
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    v1_rows = out["results"]["v1"]
-    polygon = v1_rows["drop_env/DropPolygon-v1"]  # the shape survey's oracle needs it
-    assert out["reachable_polygon_targets"] == [r["target_lobes"] for r in polygon["rows"]
-                                                if r["best_last_quarter"] >= 0.5]
-    assert out["reachable_locking_targets"] == v1_rows["drop_env/DropLocking-v1"]["reachable"]
-    shape = v1_rows["drop_env/DropShape-v1"]
-    assert shape["cells"] == 4 + 2 * len(REACHABLE_LOBES) and shape["steps"] == 4
-    assert shape["oracle_return"] == max(shape["oracle_returns_by_reading"].values())
-    ratio = shape["best_single_constant_return"] / shape["oracle_return"] if shape["oracle_return"] > 0 else None
-    assert out["single_constant_over_oracle"] == ratio
+    assert out["reachable_polygon_targets"] == [2, 3]
+    rows = {r["target_lobes"]: r for r in out["results"]["v1"][poly]["rows"]}
+    # the spots u = (0.5, -0.5) and (-0.5, 0.5), cells of the 5 x 5 grid: a′ = 3 + 3u₀, f′ = 0.775 + 0.225u₁
+    assert (rows[2]["held_a"], rows[2]["held_f"]) == pytest.approx((4.5, 0.6625), rel=1e-12)
+    assert (rows[3]["held_a"], rows[3]["held_f"]) == pytest.approx((1.5, 0.8875), rel=1e-12)
+    assert [rows[k]["best_last_quarter"] for k in (1, 2, 3, 4)] == [0.0, 1.0, 1.0, 0.0]
+    assert [rows[k]["cells_reaching"] for k in (1, 2, 3, 4)] == [0, 1, 1, 0]
+    # 12 steps at the spot: shares 0.4, 0.8, then 1
+    assert rows[2]["best_constant"] == pytest.approx(11.2 / 12, rel=1e-12)
+    assert out["results"]["v1"][poly]["time_units"] == 6.0  # 12 steps of 0.5
+    s = out["results"]["v1"][shape]
+    assert s["goals"] == [2, 3] and s["cells"] == 25 + 2 * 2
+    # each target's 6 steps earn 0.4 + 0.8 + 4 x 1 at its spot; the control cost is 0.01 ((u₀ + 1) / 2)²
+    cost = {2: 0.01 * 0.75**2, 3: 0.01 * 0.25**2}
+    assert s["oracle_return_per_seed"] == pytest.approx([2 * 5.2 - 6 * (cost[2] + cost[3])] * 2, rel=1e-12)
+    assert s["oracle_constants"] == {"2": pytest.approx([4.5, 0.6625]), "3": pytest.approx([1.5, 0.8875])}
+    # one constant builds one lobe count: the cheaper spot's, which earns its target's
+    # segment, and all 6 steps of it when that target comes second (the share is built)
+    first = [GOALS[np.random.default_rng(seed).integers(2)] for seed in (0, 1)]  # drawn at reset
+    assert sorted(first) == [2, 3]
+    single = [(5.2 if f == 3 else 6.0) - 12 * cost[3] for f in first]
+    assert s["best_single_constant"] == pytest.approx([1.5, 0.8875], rel=1e-12)
+    assert s["best_single_constant_return_per_seed"] == pytest.approx(single, rel=1e-12)
+    assert out["single_constant_over_oracle"] == pytest.approx(np.mean(single) / (10.4 - 6 * (cost[2] + cost[3])),
+                                                               rel=1e-12)
 
 
 @pytest.mark.slow

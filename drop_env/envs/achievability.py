@@ -1,6 +1,6 @@
 """Which targets can forcing reach? Grid-search constant forcing and run a random policy.
 
-    python -m drop_env.envs.achievability [--na 13] [--nf 21] [--random 32] [--write]
+    python -m drop_env.envs.achievability [--na 13] [--nf 21] [--random 32] [--out docs]
                                           [--kw damping=relative --kw b=0.5 ...]
     python -m drop_env.envs.achievability --id drop_env/DropShape-v1 --json   # a v1 id
 
@@ -8,10 +8,11 @@ For each id, every cell of a grid over (a′, f′) (the whole action box) is on
 ONE vector env, held at its constant action for a full episode; the per-step reward of
 every target is read from ``info`` (``lobe_shares`` / ``lock_scores`` hold the task score
 of every target, so one run serves all targets). A random policy (uniform actions each
-step) runs as another batch. With ``--write`` the table replaces the marked section of
-docs/ENVIRONMENTS.md. A target is *reachable* when its best constant forcing earns a
-mean task reward >= 0.5 per step; the suggested default is the reachable target where
-control matters most (largest gap between the best constant forcing and random).
+step) runs as another batch. With ``--out DIR`` the table replaces the marked section of
+``DIR/ENVIRONMENTS.md`` (``--out docs``: docs/ENVIRONMENTS.md, on purpose). A target is
+*reachable* when its best constant forcing earns a mean task reward >= 0.5 per step; the
+suggested default is the reachable target where control matters most (largest gap
+between the best constant forcing and random).
 
 The v1 ids (``--id``; v1 grids default to steps of 0.25 in a′ and 0.025 in f′ over the v1
 box, episodes of the registered length) are read more strictly: a target is reachable
@@ -43,7 +44,7 @@ from . import MAX_EPISODE_STEPS, rollout, v1
 from .locking_task import CANDIDATE_RATIOS
 
 REACHABLE = 0.5
-DOC = Path(__file__).resolve().parents[2] / "docs" / "ENVIRONMENTS.md"
+DOC = "ENVIRONMENTS.md"  # the document in --out whose marked section the v0 table is
 BEGIN, END = "<!-- achievability:begin -->", "<!-- achievability:end -->"
 
 TASKS = {
@@ -53,7 +54,9 @@ TASKS = {
     "drop_env/DropPolygon-v1": ("lobe_shares", tuple(range(1, 13)), "target_lobes"),
     "drop_env/DropLocking-v1": ("lock_scores", CANDIDATE_RATIOS, "target_ratio"),
 }
-V1_IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
+# the shape survey takes each goal's constant from the polygon survey
+POLYGON_V1, SHAPE_V1 = "drop_env/DropPolygon-v1", "drop_env/DropShape-v1"
+V1_IDS = (POLYGON_V1, "drop_env/DropLocking-v1", SHAPE_V1)
 V1_GRID = (25, 19)  # steps of 0.25 in a′ and 0.025 in f′ over the v1 box: narrow tongues show
 SHAPE_GRID = (7, 10)  # a′ steps of 1, f′ of 0.05; the per-goal best cells are added to it
 
@@ -212,7 +215,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
                  kwargs: dict) -> dict:
     """DropShape-v1 under single constants (a grid plus every goal's best cells), the
     per-goal oracle and a random policy, each over the same ``n_seeds`` goal schedules."""
-    env_id = "drop_env/DropShape-v1"
+    env_id = SHAPE_V1
     probe = vector_env(env_id, 1, steps, kwargs)
     goals = tuple(int(g) for g in probe.unwrapped.core.task.goals)
     core = probe.unwrapped.core
@@ -321,11 +324,11 @@ def markdown_shape(res: dict) -> str:
         f"(blow-ups: {res['blow_ups']})", ""])
 
 
-def markdown(results: list[dict], seconds: float) -> str:
+def markdown(results: list[dict], seconds: float, out: str = "docs") -> str:
     kw = results[0]["kwargs"]
     kw_text = ", ".join(f"{k}={v!r}" for k, v in kw.items()) if kw else "default keywords"
     lines = [BEGIN, "",
-             f"Measured by `python -m drop_env.envs.achievability --write` in {seconds:.0f} s "
+             f"Measured by `python -m drop_env.envs.achievability --out {out}` in {seconds:.0f} s "
              f"({kw_text}; rewards are the mean task reward per step over one episode of "
              f"{results[0]['steps']} steps, control cost 0).", ""]
     for res in results:
@@ -347,13 +350,17 @@ def markdown(results: list[dict], seconds: float) -> str:
     return "\n".join(lines)
 
 
-def write_doc(section: str) -> None:
-    text = DOC.read_text() if DOC.exists() else ""
+def write_doc(section: str, out: str | Path) -> Path:
+    """Replace the marked section of ``out/ENVIRONMENTS.md`` (append it where there is none)."""
+    doc = Path(out) / DOC
+    text = doc.read_text() if doc.exists() else ""
     if BEGIN in text and END in text:
         text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: section, text, flags=re.S)
     else:
         text = text + "\n## Achievability\n\n" + section + "\n"
-    DOC.write_text(text)
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(text)
+    return doc
 
 
 def main(argv=None) -> None:
@@ -369,7 +376,7 @@ def main(argv=None) -> None:
     p.add_argument("--ids", nargs="*", default=None, help="env ids to survey (default: the v0 ids)")
     p.add_argument("--id", action="append", default=[], help="an env id to survey (repeatable)")
     p.add_argument("--kw", action="append", default=[], help="an env keyword as key=value (repeatable)")
-    p.add_argument("--write", action="store_true", help="write the v0 table into docs/ENVIRONMENTS.md")
+    p.add_argument("--out", default=None, help="write the v0 table into OUT/ENVIRONMENTS.md (--out docs: docs/)")
     p.add_argument("--json", action="store_true", help="put every figure into the last line's JSON")
     args = p.parse_args(argv)
     ids = list(args.id) + list(args.ids or [])
@@ -384,10 +391,10 @@ def main(argv=None) -> None:
     results = [survey(i, args.na or 13, args.nf or 21, args.random, args.steps or MAX_EPISODE_STEPS, args.seed,
                       kwargs) for i in v0_ids]
     if results:
-        section = markdown(results, time.perf_counter() - t0)
+        section = markdown(results, time.perf_counter() - t0, args.out or "docs")
         print(section)
-        if args.write:
-            write_doc(section)
+        if args.out:
+            write_doc(section, args.out)
     summary = {"ids": {r["id"]: {"suggested_default": r["suggested_default"]} for r in results}}
     full = {"v0": results}
     v1_results = {}
@@ -395,8 +402,8 @@ def main(argv=None) -> None:
     def steps_of(env_id):
         return args.steps or gym.spec(env_id).max_episode_steps
 
-    for env_id in [i for i in V1_IDS if i in ids or (i == "drop_env/DropPolygon-v1" and "drop_env/DropShape-v1" in ids)]:
-        if env_id == "drop_env/DropShape-v1":
+    for env_id in [i for i in V1_IDS if i in ids or (i == POLYGON_V1 and SHAPE_V1 in ids)]:
+        if env_id == SHAPE_V1:
             continue
         res = survey_v1(env_id, args.na or V1_GRID[0], args.nf or V1_GRID[1], args.random, steps_of(env_id),
                         args.seed, kwargs)
@@ -405,10 +412,10 @@ def main(argv=None) -> None:
         summary["ids"][env_id] = {"suggested_default": res["suggested_default"]}
         key = "reachable_polygon_targets" if res["target_name"] == "target_lobes" else "reachable_locking_targets"
         summary[key] = res["reachable"]
-    if "drop_env/DropShape-v1" in ids:
-        polygon = v1_results["drop_env/DropPolygon-v1"]
+    if SHAPE_V1 in ids:
+        polygon = v1_results[POLYGON_V1]
         res = survey_shape(polygon, args.shape_grid[0], args.shape_grid[1], args.seeds, args.random,
-                           steps_of("drop_env/DropShape-v1"), args.seed, kwargs)
+                           steps_of(SHAPE_V1), args.seed, kwargs)
         v1_results[res["id"]] = res
         print(markdown_shape(res))
         summary["single_constant_over_oracle"] = res["single_constant_over_oracle"]
