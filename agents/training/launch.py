@@ -20,8 +20,6 @@ def train_command(*args: str) -> list[str]:
 
 def child_env(**extra: str) -> dict[str, str]:
     """This process's environment, with its import root of agents first on PYTHONPATH."""
-    import agents
-
-    root = str(Path(agents.__file__).resolve().parents[1])
+    root = str(Path(__file__).resolve().parents[2])  # the folder that holds this agents package
     rest = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]
     return {**os.environ, "PYTHONPATH": os.pathsep.join([root, *rest]), **extra}
