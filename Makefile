@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # is newer than it (or the venv is new), not on every `make test`.
 STAMP := $(VENV)/.installed
 
-.PHONY: install train simulate test bench clean
+.PHONY: install train simulate test bench docs docs-baselines docs-environments docs-reproduction clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -31,6 +31,20 @@ test: install
 
 bench: install
 	$(BIN)/python benchmarks/bench_kernel.py
+
+# The docs the code writes, each regenerated on purpose by the one command that writes it
+# into docs/ (the runs behind them are cached under runs/, so a rerun redoes what is missing).
+docs: docs-baselines docs-environments docs-reproduction
+
+docs-baselines: install
+	$(BIN)/python -m agents.results --set v1 --out docs
+	$(BIN)/python -m agents.results --set v0 --out docs
+
+docs-environments: install
+	$(BIN)/python -m drop_env.envs.achievability --out docs
+
+docs-reproduction: install
+	$(BIN)/python -m drop_env reproduce --out docs
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

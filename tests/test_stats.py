@@ -1,4 +1,4 @@
-"""agents/stats.py on samples whose answer is known exactly."""
+"""agents/evaluation/stats.py on samples whose answer is known exactly."""
 from __future__ import annotations
 
 import numpy as np

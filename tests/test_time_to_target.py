@@ -1,4 +1,4 @@
-"""agents/time_to_target.py on hand-made traces: what "holds" means, segments at switches,
+"""agents/evaluation/time_to_target.py on hand-made traces: what "holds" means, segments at switches,
 quantiles with targets never reached."""
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """train.py --algo recurrent-ppo: a resumed run equals an uninterrupted one (LSTM states and
 episode starts are in the checkpoint); Dict observations get the MultiInput policies with
-only ``observation`` normalised; agents.ppo.load_policy acts over a batch for both
+only ``observation`` normalised; agents.training.trained_policy.load_policy acts over a batch for both
 algorithms; the hyperparameter blocks per algorithm."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Validation during training (agents.validation): it leaves training unchanged, keeps the
+"""Validation during training (agents.training.validation): it leaves training unchanged, keeps the
 best model in best/, and the task's scalars reach TensorBoard; the cached best constant
 forcing train.py prints against."""
 from __future__ import annotations

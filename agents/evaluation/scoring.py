@@ -45,7 +45,7 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
     """Score ``policies[s]`` on the episodes of seed s (one policy per seed: the same
     object repeated for a baseline, one trained run per seed for PPO). With
     ``time_to_target`` the result also holds, per seed, every segment's time to target
-    (:mod:`agents.time_to_target`; ``time`` None where the target was not reached)."""
+    (:mod:`agents.evaluation.time_to_target`; ``time`` None where the target was not reached)."""
     if isinstance(episodes, bool) or not isinstance(episodes, numbers.Integral) or episodes < 1:
         raise UserError(f"--episodes {episodes!r} must be an integer >= 1")
     episodes = int(episodes)

@@ -1,11 +1,11 @@
 """PPO hyperparameters of one env id and algorithm, read from a YAML file of blocks.
 
-    cfg = PPOConfig.from_file("agents/hyperparams.yml", "drop_env/DropLocking-v0")
-    cfg = PPOConfig.from_file("agents/hyperparams.yml", "drop_env/DropLocking-v0", algo="recurrent-ppo")
+    cfg = PPOConfig.from_file("agents/training/hyperparams.yml", "drop_env/DropLocking-v0")
+    cfg = PPOConfig.from_file("agents/training/hyperparams.yml", "drop_env/DropLocking-v0", algo="recurrent-ppo")
     PPO(cfg.policy, venv, **cfg.ppo_kwargs())
 
 The file follows rl-baselines3-zoo: the PPO blocks are keyed by env id (``default`` serves
-ids without a block), so ``python -m rl_zoo3.train -conf agents/hyperparams.yml`` reads
+ids without a block), so ``python -m rl_zoo3.train -conf agents/training/hyperparams.yml`` reads
 them; the RecurrentPPO blocks (sb3-contrib) are keyed ``recurrent-ppo:<env id>`` (and
 ``recurrent-ppo:default``), keys rl_zoo3 never looks up. Each block holds the algorithm's
 keyword arguments plus ``n_envs``, ``n_timesteps``, ``normalize`` and ``env_kwargs``.
@@ -55,7 +55,7 @@ def _fraction(name, value):
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """What PPO and its vector env are built from (see agents/hyperparams.yml)."""
+    """What PPO and its vector env are built from (see agents/training/hyperparams.yml)."""
 
     policy: str = "MlpPolicy"
     n_envs: int = 16
