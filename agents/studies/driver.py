@@ -1,5 +1,6 @@
-"""The one study driver: ``python -m agents.results`` runs the study of an id set and writes
-its report into the folder it is given.
+"""Run the study of an id set and write its report into the folder it is given.
+
+The one study driver, ``python -m agents.results``:
 
     python -m agents.results --set v1 --out docs           # the v1 study, into docs/ on purpose
     python -m agents.results --set v1 --report-only        # its report from the cache, into runs/results/report/

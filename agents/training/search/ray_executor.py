@@ -1,5 +1,6 @@
-"""The hyperparameter search on Ray Tune: seeds × draws from the search space, one training
-run per trial, on a cluster or here.
+"""The hyperparameter search on Ray Tune, on a cluster or here: seeds × draws of the space.
+
+Each trial is one training run.
 
     python -m agents.search --executor ray                    # the default env, 4 variants x 2 seeds, here
     python -m agents.search --executor ray --env drop_env/DropPolygon-v0 --samples 8 --seeds 3 --address auto
