@@ -26,8 +26,10 @@ episodes are so long that validating would cost over a quarter of training) and 
 the policy is validated deterministically on --val-episodes episodes seeded 500000 + e
 (agents.validation), disjoint from the training seeds and the test seeds of
 agents.evaluate; validation does not change training. The final model is then evaluated
-on the test seeds and, with --baseline (the default), compared with the best constant
-forcing of a small grid over the action box (cached in <out's parent>/cache/).
+on the test seeds and, with --baseline (the default), compared on the same episodes with
+the best constant forcing the baselines study reports (docs/data/baselines/<id>.json, where
+it ran the env with the same keyword arguments; else the study's grid search run here: the
+last line says which), cached in <out's parent>/cache/.
 
 The hyperparameters come from agents/hyperparams.yml (or --config): the block of the env
 id (``recurrent-ppo:<id>`` for --algo recurrent-ppo); --timesteps and --n-envs override
@@ -132,6 +134,29 @@ def _check_common(args: Args) -> None:
             raise UserError(f"--device {device}: torch sees {torch.cuda.device_count()} CUDA device(s)")
 
 
+SEED_MAX = 2**32 - 1  # numpy's legacy seeding (which stable-baselines3 calls) takes 0 .. 2**32 - 1
+
+
+def _check_out(out: str) -> None:
+    """A run folder train.py can create (or an empty one) and write into: checked before
+    any set-up, so that a bad --out costs nothing."""
+    path = Path(out)
+    try:
+        if path.exists():
+            if not path.is_dir():
+                raise UserError(f"--out {out!r} is a file; give a folder (new or empty)")
+            if any(path.iterdir()):
+                raise UserError(f"--out {out!r} exists and is not empty; continue it with --resume {out} "
+                                f"or pick another folder")
+        base = next(p for p in (path.absolute(), *path.absolute().parents) if p.exists())
+        if not base.is_dir():
+            raise UserError(f"--out {out!r}: {base} is a file, so the folder cannot be made; give another folder")
+        if not os.access(base, os.W_OK | os.X_OK):
+            raise UserError(f"--out {out!r}: {base} is not writable; give a folder you can write to")
+    except OSError as e:  # e.g. a parent that may not be searched
+        raise UserError(f"--out {out!r}: {e.strerror or e}; give a folder you can write to") from None
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -167,6 +192,12 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
             if name in given:
                 run[name] = getattr(args, name)
         return run
+    if not 0 <= args.seed <= SEED_MAX:
+        raise UserError(f"--seed {args.seed} must be in 0 .. {SEED_MAX} (the range numpy's seeding takes), "
+                        f"e.g. --seed 0")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = args.out or f"runs/{args.env.split('/')[-1]}-{args.algo}-s{args.seed}-{stamp}"
+    _check_out(out)
     check_env_id(args.env)
     try:
         cfg = PPOConfig.from_file(args.config, args.env, args.algo).override(n_envs=args.n_envs,
@@ -174,10 +205,6 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
     except ValueError as e:  # a bad file or value: the user's to fix, not a traceback
         raise UserError(str(e)) from None
     env_kwargs = {**parse_env_kwargs(cfg.env_kwargs), **parse_env_kwargs(args.env_kwargs)}
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    out = args.out or f"runs/{args.env.split('/')[-1]}-{args.algo}-s{args.seed}-{stamp}"
-    if Path(out).exists() and any(Path(out).iterdir()):
-        raise UserError(f"--out {out!r} exists and is not empty; continue it with --resume {out} or pick another folder")
     import gymnasium
     import sb3_contrib
     import stable_baselines3
@@ -331,7 +358,8 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
 
             reference = best_constant(run["env"], env_kwargs, run["eval_episodes"], run_dir.parent / "cache",
                                       progress=progress)
-            summary["best_constant"] = {k: reference[k] for k in ("a", "f", "mean", "std", "iqm", "episodes")}
+            summary["best_constant"] = {k: reference[k]
+                                        for k in ("a", "f", "source", "mean", "std", "iqm", "episodes")}
     # written last: its presence says the run is finished
     _write_atomic(run_dir / "train.json", json.dumps(summary, indent=2))
     model.get_env().close()
@@ -348,8 +376,9 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         # paired over the same test episodes; "beats" only where the interval excludes 0
         c = compare(result["returns"], reference["returns"])
         d = c["mean_difference"]
-        print(f"best constant forcing (a′ = {reference['a']:g}, f′ = {reference['f']:g}): eval return "
-              f"{reference['mean']:.2f} ± {reference['std']:.2f} on the same {reference['episodes']} test episodes; "
+        print(f"best constant forcing (a′ = {reference['a']:g}, f′ = {reference['f']:g}; {reference['source']}): "
+              f"eval return {reference['mean']:.2f} ± {reference['std']:.2f} on the same {reference['episodes']} "
+              f"test episodes; "
               f"{algo} − constant {d['value']:+.2f} [95 % CI {d['lo']:+.2f}, {d['hi']:+.2f}]: "
               f"{algo} {c['verdict']} it")
     return 0
