@@ -3,6 +3,7 @@ files, and every baseline run on short episodes."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
 # the run (the numba kernel is tested in test_backends.py).
 SHORT = {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}
 LOCK, POLY = "drop_env/DropLocking-v0", "drop_env/DropPolygon-v0"
+STUDY_DATA = Path(__file__).resolve().parents[1] / "docs" / "data" / "baselines"  # the study's, in the checkout
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -224,3 +226,76 @@ def test_every_baseline_follows_the_policy_protocol():
             return np.zeros((1, 2))
 
     assert not isinstance(NoStart(), Policy)
+
+
+# -- the best constant train.py prints against (agents/policies/constant_reference.py) ---
+def test_the_reference_is_the_studys_best_constant_for_the_default_id(tmp_path, monkeypatch):
+    """train.py's verdict is against the constant docs/BASELINES.md reports, read from the
+    study's JSON (no grid runs) and held as the action of the study's grid cell."""
+    import agents.evaluation.scoring
+    import agents.policies.grid
+    from agents.evaluation.env_factory import DEFAULT_ENV
+    from agents.policies import constant_reference
+
+    study = json.loads((STUDY_DATA / f"{DEFAULT_ENV.split('/')[-1]}.json").read_text())
+    assert study["env"] == DEFAULT_ENV and study["plan"]["env_kwargs"] == {}  # train.py's default kwargs
+
+    def no_grid(*args, **kwargs):
+        raise AssertionError("the grid ran")
+
+    held = []
+
+    def scored(env_id, policies, episodes, env_kwargs=None, progress=False):
+        held.append(policies[0])
+        return {"env_kwargs": {}, "mean": 1.0, "std": 0.0, "iqm": 1.0, "episodes": episodes,
+                "returns": [[1.0] * episodes], "task_per_step": 0.0}
+
+    monkeypatch.setattr(agents.policies.grid, "grid_search", no_grid)
+    monkeypatch.setattr(agents.evaluation.scoring, "evaluate", scored)
+    ref = constant_reference.best_constant(DEFAULT_ENV, {}, 3, tmp_path, study_data=STUDY_DATA)
+    want = study["policies"]["best-constant"]["forcing"]
+    assert (ref["a"], ref["f"]) == held[0].forcing == (want["a"], want["f"])
+    assert ref["source"] == f"the study's, {STUDY_DATA / DEFAULT_ENV.split('/')[-1]}.json"
+    i, j = study["grid"]["a"].index(want["a"]), study["grid"]["f"].index(want["f"])
+    na, nf = study["plan"]["grid"]
+    cell = np.array([np.linspace(-1, 1, na)[i], np.linspace(-1, 1, nf)[j]], np.float32)  # as grid_search held it
+    np.testing.assert_array_equal(np.float32(held[0].action), cell)
+    assert ref["episodes"] == 3 and ref["train_return"] == study["policies"]["best-constant"]["training_return"]
+
+
+def test_the_fallback_grid_is_at_least_as_fine_as_the_studys():
+    """Without the study's data (a wheel install) or for other env kwargs, the grid search
+    has at least the study's points and training episodes; and the study's constant is the
+    best cell of its grid, the cell that search picks on the study's settings."""
+    from agents.policies import constant_reference
+    from agents.studies.v1_plan import Plan
+
+    na, nf, m = constant_reference.study_grid()
+    assert (na, nf, m) == (*Plan().grid, Plan().grid_episodes)
+    for path in (STUDY_DATA / f"{env_id.split('/')[-1]}.json" for env_id in Plan().ids):
+        study = json.loads(path.read_text())
+        (sa, sf), sm = study["plan"]["grid"], study["plan"]["grid_episodes"]
+        assert na >= sa and nf >= sf and m >= sm, path.name
+        best = int(np.argmax(np.mean(study["grid"]["returns"], axis=1)))
+        i, j = divmod(best, sf)
+        forcing = study["policies"]["best-constant"]["forcing"]
+        assert (study["grid"]["a"][i], study["grid"]["f"][j]) == (forcing["a"], forcing["f"]), path.name
+
+
+def test_the_grid_stands_in_where_the_study_has_no_constant(tmp_path):
+    from agents.evaluation.env_factory import DEFAULT_ENV
+    from agents.policies import constant_reference
+
+    assert constant_reference.study_constant(DEFAULT_ENV, {}, STUDY_DATA) is not None
+    assert constant_reference.study_constant(DEFAULT_ENV, {}, tmp_path / "no-docs") is None  # a wheel install
+    assert constant_reference.study_constant(DEFAULT_ENV, {}, None) is None
+    assert constant_reference.study_constant(DEFAULT_ENV, SHORT, STUDY_DATA) is None  # other env kwargs
+    assert constant_reference.study_constant(POLY, {}, STUDY_DATA) is None  # an id the study did not run
+    ref = constant_reference.best_constant(DEFAULT_ENV, SHORT, 2, tmp_path, study_data=STUDY_DATA)
+    na, nf, m = constant_reference.study_grid()
+    assert ref["source"] == f"the best of a {na} × {nf} grid, {m} training episodes per cell"
+    g = baselines.grid_search(DEFAULT_ENV, SHORT, na, nf, episodes=m)
+    assert (ref["a"], ref["f"]) == tuple(float(v) for v in g.forcing[g.best()])
+    assert ref["train_return"] == float(g.returns[g.best()].mean())
+    again = evaluate(DEFAULT_ENV, [baselines.ConstantPolicy(tuple(ref["action"]))], 2, SHORT)
+    assert ref["returns"] == again["returns"]

@@ -118,6 +118,89 @@ def test_folding_at_the_box_edge_terminates_with_the_penalty():
             assert env.unwrapped.compute_reward(obs["achieved_goal"], prev_desired, info) == r
 
 
+FOLD = np.array([1.0, -1.0], np.float32)  # a′ = 6, f′ = 0.55: folds within 60 steps (the test above)
+
+
+def _fold_step(env_id, seed) -> int:
+    """The step at which constant FOLD folds a single env reset with ``seed``."""
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    for step in range(1, 61):
+        if env.step(FOLD)[2]:
+            return step
+    raise AssertionError(f"{env_id} seed {seed} did not fold in 60 steps")
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=lambda m: m.name)
+def test_a_fold_on_the_limit_step_is_terminated_and_truncated_as_under_time_limit(mode):
+    """A member that folds exactly on its time limit's step: Gymnasium's TimeLimit sets
+    truncated whatever terminated says, so the vector env gives both flags True there,
+    bitwise as SyncVectorEnv over single envs (a member reaching the limit intact is
+    truncated only), and the autoreset after it is theirs too."""
+    env_id, seed = "drop_env/DropPolygon-v1", 0
+    limit = _fold_step(env_id, seed)
+    assert limit >= 2
+    actions = np.stack([FOLD, np.zeros(2, np.float32)])  # member 1 is not forced to fold
+    ours = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=limit,
+                        autoreset_mode=mode)
+    theirs = SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=limit)] * 2, autoreset_mode=mode)
+    assert flat(ours.reset(seed=seed)[0]) == flat(theirs.reset(seed=seed)[0])
+    for t in range(1, limit + 2):  # through the limit's step and the one after it
+        r1, r2 = ours.step(actions), theirs.step(actions)
+        assert flat(r1[0]) == flat(r2[0]), t
+        for k in (1, 2, 3):
+            assert r1[k].dtype == r2[k].dtype and r1[k].tobytes() == r2[k].tobytes(), (t, k)
+        assert_same_info(r1[4], r2[4], t)
+        if t < limit:
+            assert not (r1[2] | r1[3]).any(), t
+        elif t == limit:
+            assert r1[2].tolist() == [True, False] and r1[3].tolist() == [True, True]
+            info = r1[4]["final_info"] if mode is AutoresetMode.SAME_STEP else r1[4]
+            assert info["instability"][0].startswith("folded")
+
+
+def test_sb3_adapter_reports_a_fold_on_the_limit_step_as_sb3s_own_vec_env():
+    """SB3 counts an episode that terminates on its limit's step as terminated
+    (``TimeLimit.truncated`` False, so it does not bootstrap): the adapter gives what
+    SB3's DummyVecEnv gives over single envs under TimeLimit."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from drop_env.envs.sb3 import make_sb3_vec_env
+
+    env_id, seed = "drop_env/DropPolygon-v1", 0
+    limit = _fold_step(env_id, seed)
+    actions = np.stack([FOLD, np.zeros(2, np.float32)])
+    ours = make_sb3_vec_env(env_id, num_envs=2, seed=seed, max_episode_steps=limit)
+    theirs = DummyVecEnv([lambda: gym.make(env_id, max_episode_steps=limit)] * 2)
+    theirs.seed(seed)
+    assert ours.reset().tobytes() == theirs.reset().tobytes()
+    for t in range(1, limit + 1):
+        (o1, r1, d1, i1), (o2, r2, d2, i2) = ours.step(actions), theirs.step(actions)
+        assert o1.tobytes() == o2.tobytes() and r1.tobytes() == r2.tobytes() and d1.tolist() == d2.tolist(), t
+        assert [d["TimeLimit.truncated"] for d in i1] == [d["TimeLimit.truncated"] for d in i2], t
+    assert d1.tolist() == [True, True] and [d["TimeLimit.truncated"] for d in i1] == [False, True]
+    assert all(a["terminal_observation"].tobytes() == b["terminal_observation"].tobytes() for a, b in zip(i1, i2))
+
+
+@pytest.mark.parametrize("env_id", V1)
+def test_gymnasiums_vector_envs_stack_the_bool_info_entries_as_bool_arrays(env_id):
+    """A single env's booleans are Python bools, which Gymnasium's SyncVectorEnv stacks
+    into bool arrays (a numpy bool would give an object array); the drop vector env's are
+    bool arrays too. Only the instability strings are objects."""
+    kw = SHORT_HOLDS if "Shape" in env_id else {}
+    bools = ["is_success"] + (["target_switched"] if "Shape" in env_id else [])
+    single = gym.make(env_id, **kw)
+    single.reset(seed=0)
+    info = single.step(np.zeros(2, np.float32))[4]
+    assert all(type(info[k]) is bool for k in bools)
+    for mode in ("sync", "vector_entry_point"):
+        venv = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode, **kw)
+        venv.reset(seed=0)
+        info = venv.step(np.zeros((2, 2), np.float32))[4]
+        assert all(info[k].dtype == bool and info[k].shape == (2,) for k in bools), mode
+        assert [k for k, v in info.items() if v.dtype == object] == ["instability"], mode
+
+
 def _shape_rollout(env, seed, actions):
     obs, _ = env.reset(seed=seed)
     out = []
@@ -163,6 +246,30 @@ def test_shape_reward_is_compute_reward_bitwise():
         assert venv.unwrapped.compute_reward(obs["achieved_goal"], desired, info).tobytes() == r.tobytes()
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_compute_reward_refuses_non_finite_goals_and_reward_terms(bad):
+    env = DropShapeEnv()
+    one_hot = np.eye(6, dtype=np.float32)[[0, 1]]
+    broken = one_hot.copy()
+    broken[1, 3] = bad  # one entry of one transition in a batch
+    with pytest.raises(ValueError, match=r"^achieved_goal holds NaN or inf; give finite goals"):
+        env.compute_reward(broken, one_hot, {})
+    with pytest.raises(ValueError, match=r"^desired_goal holds NaN or inf; give finite goals"):
+        env.compute_reward(one_hot, broken, {})
+    with pytest.raises(ValueError, match=r"^info\['reward_control'\] holds NaN or inf; give the info the env returned"):
+        env.compute_reward(one_hot, one_hot, [{"reward_control": 0.0}, {"reward_control": bad}])
+    assert env.compute_reward(one_hot, one_hot, {}).tolist() == [1.0, 1.0]
+
+
+def test_a_hold_longer_than_any_episode_never_switches():
+    """A hold as long as a step counter can count (1e18 time units, 2.5e17 steps) is valid:
+    the target stays."""
+    env = DropShapeEnv(hold_range=(1e18, 1e18))
+    env.reset(seed=0)
+    lobes = {env.step(np.zeros(2, np.float32))[4]["desired_lobes"] for _ in range(3)}
+    assert len(lobes) == 1 and env.core.task.steps_left[0] == 250_000_000_000_000_000 - 3
+
+
 def test_shape_switching_is_seeded_and_follows_the_holds():
     env = gym.make("drop_env/DropShape-v1", **SHORT_HOLDS)
     actions = np.zeros((40, 2), np.float32)
@@ -205,11 +312,17 @@ def test_shape_dict_spaces_through_the_sb3_adapter():
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(goals=(4,)), ValueError, r"goals=\(4,\) must hold at least two"),
     (dict(goals=(4, 4)), ValueError, r"at least two different"),
-    (dict(goals=(4, 13)), ValueError, r"target_lobes=13 exceeds 12"),
+    (dict(goals=[4, 13]), ValueError, r"goals=\(4, 13\) holds \[13\], more lobes than ring 3 \(24 masses\) can "
+                                      r"show; give lobe counts from 1 to 12, e.g. REACHABLE_LOBES=\(4, 5, 7, 8, 9, 10\)$"),
+    (dict(goals=(4, 8), layers=(1, 6, 12)), ValueError, r"goals=\(4, 8\) holds \[8\], more lobes than ring 2 "
+                                                        r"\(12 masses\) can show; give lobe counts from 1 to 6$"),
     (dict(goals=4), TypeError, r"goals=4 must be a sequence"),
     (dict(goals=(4, 5.5)), TypeError, r"goals\[1\]=5.5 must be an integer"),
     (dict(hold_range=(10.0, 5.0)), ValueError, r"hold_range=\(10.0, 5.0\) has max < min"),
     (dict(hold_range=(0.0, 5.0)), ValueError, r"hold_range\[0\]=0.0 must be a finite number in \(0, inf\)"),
+    (dict(hold_range=(1e300, 1e301)), ValueError, r"hold_range=\(1e\+300, 1e\+301\) holds a target for up to "
+                                                  r"2.5e\+300 control intervals of 4, more than the 9223372036854775806 "
+                                                  r"steps an episode can count; give holds below 3.69e\+19 time units"),
     (dict(success_threshold=None), ValueError, r"success_threshold=None"),
     (dict(success_threshold=1.5), ValueError, r"success_threshold=1.5 must be a finite number in \(0, 1\]"),
     (dict(target_lobes=4), TypeError, r"unknown keyword argument\(s\) \['target_lobes'\]"),
@@ -383,6 +496,24 @@ def test_shape_trains_with_sb3_her(copy_info_dict):
     info = {"reward_task": 0.3}  # no cost or penalty entries: they count 0
     assert venv.env_method("compute_reward", np.eye(6)[[1]], np.eye(6)[[1, 2]], [info, {}], indices=[0])[0].tolist() \
         == [1.0, 0.0]
+
+
+def test_her_trains_through_gym_make():
+    """Through gym.make's wrappers (whose ``compute_reward`` SB3's check_env cannot see:
+    it checks ``env.unwrapped``, test_sb3_check_env) SB3's HerReplayBuffer still reaches
+    the env's compute_reward, and SAC trains on it."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    env = gym.make("drop_env/DropShape-v1", max_episode_steps=6)
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
+                replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future"),
+                learning_starts=12, batch_size=8, seed=0, device="cpu")
+    model.learn(total_timesteps=20)
+    assert model.num_timesteps == 20 and model.replay_buffer.size() == 20
+    achieved, desired = np.eye(6)[[1, 1]], np.eye(6)[[1, 2]]
+    infos = [{"reward_control": -0.25}, {}]
+    assert model.get_env().env_method("compute_reward", achieved, desired, infos, indices=[0])[0].tolist() \
+        == env.unwrapped.compute_reward(achieved, desired, infos).tolist() == [0.75, 0.0]
 
 
 def test_step_check_compares_the_same_members(capsys):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -153,38 +154,82 @@ def test_resume_of_a_finished_run_says_so_and_rewrites_nothing(runs, tmp_path, c
     assert _files(out) == before
 
 
-@pytest.mark.parametrize("damage", ["model.zip", "env.pkl", "rng.pkl", "state.json", "episodes.csv", "folder"])
+def _drop_last_episode(ckpt: Path) -> None:
+    """episodes.csv of the checkpoint ``ckpt`` shortened by its last row (still a well-formed CSV)."""
+    lines = (ckpt / "episodes.csv").read_text().splitlines(keepends=True)
+    assert len(lines) > 2
+    (ckpt / "episodes.csv").write_text("".join(lines[:-1]))
+
+
+@pytest.mark.parametrize("damage", ["model.zip", "env.pkl", "rng.pkl", "state.json", "episodes.csv", "folder",
+                                    "manifest.json"])
 def test_resume_falls_back_to_the_previous_checkpoint(damage, runs, tmp_path, capsys):
-    """A latest checkpoint that is missing (a kill while it was being replaced) or holds a
-    truncated file: the resume says so, continues from the one before (step 64) and ends
-    as the uninterrupted run does."""
+    """A latest checkpoint that is missing (a kill while it was being replaced), holds a
+    truncated file or has lost its manifest (here with a shortened episodes.csv, which
+    nothing else would show): the resume says so, continues from the one before (step 64)
+    and ends as the uninterrupted run does."""
     out = tmp_path / "run"
     shutil.copytree(runs / "interrupted", out)
     latest = out / "checkpoints" / f"step-{2 * ROLLOUT:09d}"
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["latest", f"step-{ROLLOUT:09d}", latest.name]
     if damage == "folder":
         shutil.rmtree(latest)
+    elif damage == "manifest.json":
+        (latest / ppo.MANIFEST).unlink()
+        _drop_last_episode(latest)
     else:
         data = (latest / damage).read_bytes()
         (latest / damage).write_bytes(data[: len(data) // 2])
     assert train.main(["--resume", str(out), "--no-progress"]) == 0
     err = capsys.readouterr().err
-    assert f"checkpoint {latest.name} is unusable (" + ("missing" if damage == "folder" else damage) in err
+    assert f"checkpoint {latest.name} is unusable (" + {"folder": "missing", "manifest.json": "manifest.json missing"}.get(
+        damage, damage) in err
     assert f"from step-{ROLLOUT:09d}: {ROLLOUT} of 192 steps done" in err
     _assert_same_parameters(runs / "straight" / "model.zip", out / "model.zip")
     assert ppo.read_episodes(out / "episodes.csv") == ppo.read_episodes(runs / "straight" / "episodes.csv")
 
 
-def test_resume_without_a_usable_checkpoint_exits_2(runs, tmp_path, capsys):
+@pytest.mark.parametrize("damage, problem", [("rng.pkl", "rng.pkl has 0 bytes"),
+                                             ("manifest.json", "manifest.json missing")])
+def test_resume_without_a_usable_checkpoint_exits_2(damage, problem, runs, tmp_path, capsys):
     out = tmp_path / "run"
     shutil.copytree(runs / "interrupted", out)
     for ckpt in (out / "checkpoints").glob("step-*"):
-        (ckpt / "rng.pkl").write_bytes(b"")
+        if damage == "rng.pkl":
+            (ckpt / "rng.pkl").write_bytes(b"")
+        else:
+            (ckpt / ppo.MANIFEST).unlink()
     before = _files(out)
     assert train.main(["--resume", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert "error: no checkpoint of" in err and "rng.pkl has 0 bytes" in err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("error: no checkpoint of") and line.count(problem) == 2  # both checkpoints named
     assert _files(out) == before
+
+
+def test_a_checkpoint_from_before_manifests_still_resumes(runs, tmp_path, capsys):
+    """Without a manifest and without the episode count in its state.json (as checkpoints
+    were written before both), loading is a checkpoint's only test: it resumes."""
+    out = tmp_path / "run"
+    shutil.copytree(runs / "interrupted", out)
+    latest = out / "checkpoints" / f"step-{2 * ROLLOUT:09d}"
+    (latest / ppo.MANIFEST).unlink()
+    state = json.loads((latest / "state.json").read_text())
+    del state["episodes"]
+    (latest / "state.json").write_text(json.dumps(state))
+    assert train.main(["--resume", str(out), "--no-progress"]) == 0
+    assert f"from {latest.name}: {2 * ROLLOUT} of 192 steps done" in capsys.readouterr().err
+    _assert_same_parameters(runs / "straight" / "model.zip", out / "model.zip")
+
+
+def test_load_checkpoint_refuses_episodes_that_disagree_with_its_state(runs, tmp_path):
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(runs / "interrupted" / "checkpoints" / f"step-{2 * ROLLOUT:09d}", ckpt)
+    logged = json.loads((ckpt / "state.json").read_text())["episodes"]
+    assert logged == len(ppo.read_episodes(ckpt / "episodes.csv")) == 12  # 4 members x 3 whole episodes by step 128
+    _drop_last_episode(ckpt)
+    with pytest.raises(ppo.CheckpointError, match=f"holds 11 episodes, the checkpoint logged {logged}"):
+        ppo.load_checkpoint(ckpt, "cpu", None)
 
 
 @pytest.mark.parametrize("extra, message", [
@@ -221,3 +266,46 @@ def test_bad_input_exits_2_with_a_clear_message(extra, message, tmp_path):
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "x").exists()
+
+
+def _no_set_up(*args, **kwargs):
+    raise AssertionError("set-up ran before the options were checked")
+
+
+@pytest.mark.parametrize("seed", ["-1", str(2**32)])
+def test_a_seed_out_of_range_exits_2_before_any_set_up(seed, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(train, "make_vec_env", _no_set_up)
+    assert train.main(["--seed", seed, "--out", str(tmp_path / "x"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == (f"error: --seed {seed} must be in 0 .. 4294967295 (the range numpy's seeding "
+                                       f"takes), e.g. --seed 0\n")
+    assert not (tmp_path / "x").exists()
+    # the ends of the range are seeds
+    for edge in (0, 2**32 - 1):
+        args, given = train.parse_args(["--seed", str(edge), "--out", str(tmp_path / "x")])
+        assert train.resolve(args, given)["seed"] == edge
+
+
+@pytest.mark.parametrize("where", ["a file", "beneath a file", "a read-only folder"])
+def test_an_out_that_cannot_be_written_exits_2_before_any_set_up(where, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(train, "make_vec_env", _no_set_up)
+    blocker = tmp_path / "blocker"
+    if where == "a read-only folder":
+        if os.geteuid() == 0:
+            pytest.skip("root may write into any folder")
+        blocker.mkdir()
+        blocker.chmod(0o500)
+        out, message = blocker / "run", f"{blocker} is not writable; give a folder you can write to"
+    else:
+        blocker.write_text("not a folder")
+        out, message = ((blocker, "is a file; give a folder (new or empty)") if where == "a file" else
+                        (blocker / "run", f"{blocker} is a file, so the folder cannot be made; give another folder"))
+    before = sorted(tmp_path.rglob("*"))
+    try:
+        rc = train.main(["--out", str(out), "--no-progress"])
+    finally:
+        if blocker.is_dir():
+            blocker.chmod(0o700)  # for pytest to clean up
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1
+    assert err.startswith(f"error: --out {str(out)!r}") and message in err
+    assert sorted(tmp_path.rglob("*")) == before

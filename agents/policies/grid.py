@@ -20,6 +20,11 @@ from drop_env.envs.checks import integer
 from agents.evaluation.rollouts import run_episodes
 from agents.policies.basic import ConstantPolicy
 
+# The baselines study's grid (points over a′, over f′) and training episodes per cell: its
+# best constant is the reference every learner is read against, train.py's included.
+STUDY_GRID = (7, 10)
+STUDY_GRID_EPISODES = 2
+
 
 @dataclass
 class GridPolicy:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from agents.evaluation.env_factory import UserError, parse_env_kwargs
+from agents.policies.grid import STUDY_GRID, STUDY_GRID_EPISODES
 from agents.studies.cache import short
 
 IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
@@ -27,8 +28,8 @@ class Plan:
     timesteps: int = 40960
     jobs: int = 2
     learners: tuple[str, ...] = LEARNERS
-    grid: tuple[int, int] = (7, 10)
-    grid_episodes: int = 2
+    grid: tuple[int, int] = STUDY_GRID
+    grid_episodes: int = STUDY_GRID_EPISODES
     segments: int = 8
     cma_popsize: int = 12
     cma_episodes: int = 2
