@@ -296,6 +296,6 @@ def test_the_grid_stands_in_where_the_study_has_no_constant(tmp_path):
     assert ref["source"] == f"the best of a {na} × {nf} grid, {m} training episodes per cell"
     g = baselines.grid_search(DEFAULT_ENV, SHORT, na, nf, episodes=m)
     assert (ref["a"], ref["f"]) == tuple(float(v) for v in g.forcing[g.best()])
-    assert ref["train_return"] == float(g.returns[g.best()].mean())
+    assert ref["train_return"] == g.best_return
     again = evaluate(DEFAULT_ENV, [baselines.ConstantPolicy(tuple(ref["action"]))], 2, SHORT)
     assert ref["returns"] == again["returns"]

@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import sys
 from pathlib import Path
 
+from drop_env.atomic import write_text
 from agents.policies.grid import STUDY_GRID, STUDY_GRID_EPISODES
 
 CACHE_VERSION = 3  # 3: the study's constant where its data is there (2: a 5 × 7 grid, all cells on one episode)
@@ -111,7 +111,5 @@ def best_constant(env_id: str, env_kwargs: dict | None, episodes: int, cache_dir
            "source": source, "train_return": train_return,
            **{k: result[k] for k in ("mean", "std", "iqm", "episodes", "returns", "task_per_step")}}
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(out, indent=2))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(out, indent=2))
     return out

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+from drop_env.atomic import write_text
+
 
 def log(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
@@ -34,9 +36,7 @@ def cached(path: Path, compute, key: dict | None = None):
     value["load"] = [load, os.getloadavg()[0]]  # the machine's load average (1 min) before and after
     value["key"] = key
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(value, indent=1))
-    tmp.replace(path)
+    write_text(path, json.dumps(value, indent=1))
     return value
 
 

@@ -30,6 +30,7 @@ from sb3_contrib import RecurrentPPO
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+from drop_env.atomic import write_text
 from agents.evaluation.env_factory import UserError
 from agents.training.hyperparams import PPOConfig, check_algo
 
@@ -218,11 +219,7 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
         _fsync(tmp / MANIFEST)
         shutil.rmtree(final, ignore_errors=True)  # not whole (checked above): nothing is lost
         os.replace(tmp, final)
-    pointer = root / (LATEST + ".tmp")
-    pointer.write_text(name)
-    _fsync(pointer)
-    os.replace(pointer, root / LATEST)
-    _fsync(root)
+    write_text(root / LATEST, name)  # synced with the folder, so the renamed checkpoint is on disk too
     older = [p for p in checkpoints(run_dir) if _step_of(p) < model.num_timesteps and checkpoint_problem(p) is None]
     keep = {final} | set(older[:KEEP - 1])
     for p in root.iterdir():

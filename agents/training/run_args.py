@@ -3,6 +3,7 @@ and the run's complete configuration they resolve to (or, for --resume, the save
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
 import time

@@ -42,24 +42,16 @@ interrupted (resume with --resume).
 """
 from __future__ import annotations
 
-import argparse
 import json
-import os
-import platform
 import signal
 import sys
 import time
 from pathlib import Path
 
+from drop_env.atomic import write_text
 from agents.evaluation.env_factory import UserError, make_vec_env, parse_env_kwargs
 from agents.training.hyperparams import ALGOS, PPOConfig
 from agents.training.run_args import STUDY_DATA, parse_args, resolve
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _interrupt(signum, frame):
@@ -134,7 +126,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         log(f"resuming {run_dir} from {ckpt.name}: {model.num_timesteps} of {total} steps done")
         # the validations after the checkpoint are done again (the same, as training is)
         rows = [r for r in read_rows(run_dir / VALIDATION_CSV) if r["steps"] <= model.num_timesteps]
-        _write_atomic(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
+        write_text(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
     else:
         if resume:
             log(f"{run_dir} has no checkpoint yet; starting it from step 0")
@@ -142,7 +134,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
         adapted = cfg.for_spaces(algo, venv.observation_space)  # a Dict observation: MultiInput, goals raw
         model = ppo.build_model(adapted, ppo.wrap_env(venv, adapted), run["seed"], device, tb, algo)
         episodes, wall_before, rows = [], 0.0, []
-        _write_atomic(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
+        write_text(run_dir / "config.yaml", yaml.safe_dump(run, sort_keys=False, allow_unicode=True))
     t0 = time.perf_counter()
     every = -(-run["checkpoint_every"] // cfg.rollout_steps) * cfg.rollout_steps
     name = ppo.TB_NAMES[algo]
@@ -195,7 +187,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
             summary["best_constant"] = {k: reference[k]
                                         for k in ("a", "f", "source", "mean", "std", "iqm", "episodes")}
     # written last: its presence says the run is finished
-    _write_atomic(run_dir / "train.json", json.dumps(summary, indent=2))
+    write_text(run_dir / "train.json", json.dumps(summary, indent=2))
     model.get_env().close()
     scored = (f"eval return {result['mean']:.2f} ± {result['std']:.2f} (IQM {result['iqm']:.2f}, "
               f"{result['episodes']} episodes)" if result is not None else "no evaluation")

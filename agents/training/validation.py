@@ -18,12 +18,12 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from drop_env.atomic import write_atomic
 from drop_env.envs import rollout
 
 from agents.evaluation.env_factory import make_eval_env
@@ -79,12 +79,12 @@ def read_rows(path: Path) -> list[dict]:
 
 
 def write_rows(path: Path, rows: list[dict]) -> None:
-    tmp = Path(path).with_name(Path(path).name + ".tmp")
-    with open(tmp, "w", newline="") as fh:
+    def write(fh):
         w = csv.DictWriter(fh, FIELDS)
         w.writeheader()
         w.writerows(rows)
-    os.replace(tmp, path)
+
+    write_atomic(path, write, text=True, newline="")
 
 
 class ValidationCallback(BaseCallback):

@@ -10,13 +10,13 @@ Ray Tune in a process of its own (:func:`agents.training.launch.train_command`);
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
+from drop_env.atomic import write_text
 from agents.training.hyperparams import block_keys
 
 
@@ -46,9 +46,8 @@ def arguments(t: Trial) -> list[str]:
     shutil.rmtree(run_dir, ignore_errors=True)  # a start that never got as far as its config
     cfg_file = Path(t.config_file)
     cfg_file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cfg_file.with_suffix(f".{os.getpid()}.tmp")  # the seeds of one draw may write it at once
-    tmp.write_text(yaml.safe_dump({block_keys(t.env, t.algo)[0]: t.block}, sort_keys=False))
-    os.replace(tmp, cfg_file)
+    # the seeds of one draw may write it at once: each writes a whole file of its own, then renames it
+    write_text(cfg_file, yaml.safe_dump({block_keys(t.env, t.algo)[0]: t.block}, sort_keys=False))
     return ["--env", t.env, "--algo", t.algo, "--seed", str(t.seed), "--config", str(cfg_file), "--out", str(run_dir),
             "--timesteps", str(t.timesteps), "--checkpoint-every", str(t.checkpoint_every),
             "--val-episodes", str(t.val_episodes), "--eval-episodes", str(t.eval_episodes), "--no-baseline"]
