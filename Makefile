@@ -20,7 +20,7 @@ e = gym.make("drop_env/DropPolygon-v1"); e.reset(seed=0); e.step(e.action_space.
 v = gym.make_vec("drop_env/DropPolygon-v1", num_envs=64, vectorization_mode="vector_entry_point"); \
 v.reset(seed=0); v.step(v.action_space.sample())
 
-.PHONY: install install-dev train simulate test bench clean
+.PHONY: install install-dev train simulate test bench docs docs-baselines docs-environments docs-reproduction clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -51,6 +51,20 @@ test: install-dev
 
 bench: install
 	$(BIN)/python benchmarks/bench_kernel.py
+
+# The docs the code writes, each regenerated on purpose by the one command that writes it
+# into docs/ (the runs behind them are cached under runs/, so a rerun redoes what is missing).
+docs: docs-baselines docs-environments docs-reproduction
+
+docs-baselines: install
+	$(BIN)/python -m agents.results --set v1 --out docs
+	$(BIN)/python -m agents.results --set v0 --out docs
+
+docs-environments: install
+	$(BIN)/python -m drop_env.envs.achievability --out docs
+
+docs-reproduction: install
+	$(BIN)/python -m drop_env reproduce --out docs
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

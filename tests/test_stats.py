@@ -1,10 +1,10 @@
-"""agents/stats.py on samples whose answer is known exactly."""
+"""agents/evaluation/stats.py on samples whose answer is known exactly."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from agents import stats
+from agents.evaluation import stats
 
 
 def test_iqm_of_a_known_array():

@@ -1,4 +1,4 @@
-"""agents/time_to_target.py on hand-made traces: what "holds" means, segments at switches,
+"""agents/evaluation/time_to_target.py on hand-made traces: what "holds" means, segments at switches,
 quantiles with targets never reached."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agents import time_to_target as ttt
+from agents.evaluation import time_to_target as ttt
 
 SCORES = [0.1, 0.6, 0.4, 0.6, 0.7, 0.2]
 
