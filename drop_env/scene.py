@@ -8,7 +8,7 @@ from .network.spec import NetworkSpec
 from .physics.forces import DAMPING_LAWS
 from .physics.stability import Stability
 from .physics.tableaus import TABLEAUS
-from .physics.validation import flag, integer, real
+from .checks import flag, integer, real
 
 RECORDABLE = ("positions", "velocities", "energy", "phase")
 STARTS = ("lattice", "relaxed")

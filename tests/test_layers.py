@@ -1,5 +1,5 @@
-"""Imports run one way, down the data flow: atomic (whole-file writes, importing nothing
-of the project) → network → physics → scene → kernels →
+"""Imports run one way, down the data flow: atomic and checks (whole-file writes and the
+checks of user input, importing nothing of the project) → network → physics → scene → kernels →
 observables → render → analysis → envs → cli; then agents' four rooms, evaluation →
 policies → training → studies, the agents commands on top of them (``python -m
 agents.evaluate``, ``agents.results``, ``agents.search``) and train.py above all.
@@ -21,6 +21,7 @@ SCRIPTS = ("train",)  # the checkout's top-level scripts, above every package
 
 LAYERS = {
     "drop_env.atomic": 0,
+    "drop_env.checks": 0,
     "drop_env.network": 0,
     "drop_env.physics": 1,
     "drop_env.scene": 2,

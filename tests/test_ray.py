@@ -71,7 +71,7 @@ TONGUES = ["-m", "drop_env", "tongues", "--a-range", "1,1", "--f-range", "1,1", 
 @pytest.mark.parametrize("command, address, prefix", [
     (TONGUES, "127.0.0.1:1", "drop-env tongues: error: "),
     (TONGUES, "ray://127.0.0.1:1", "drop-env tongues: error: "),
-    (["-m", "agents.tune"], "127.0.0.1:1", "error: "),
+    (["-m", "agents.search", "--executor", "ray"], "127.0.0.1:1", "error: "),
 ])
 def test_an_address_where_nothing_listens_is_one_line_of_error(tmp_path, command, address, prefix):
     out = tmp_path / "out"
@@ -150,13 +150,13 @@ def test_a_failed_local_start_stops_what_it_started():
     assert out["connected"] is False
 
 
-# agents.tune up to the point where it has connected: it prints the GCS it is on and stops
+# agents.search --executor ray up to the point where it has connected: it prints the GCS it is on and stops
 # before any trial
 TUNE_CONNECTS = textwrap.dedent("""
     import sys
     import ray
     from ray import tune
-    from agents.tune import main
+    from agents.training.search.ray_executor import main
 
     def stop(cls, path):
         print(ray.get_runtime_context().gcs_address)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drop_env.envs.checks import integer
+from drop_env.checks import integer
 
 from agents.evaluation.rollouts import run_episodes
 from agents.policies.basic import ConstantPolicy

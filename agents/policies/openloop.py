@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drop_env.envs.checks import integer
+from drop_env.checks import integer
 
 from agents.evaluation.env_factory import episode_steps
 from agents.policies.schedule import SchedulePolicy

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drop_env.envs.checks import integer
+from drop_env.checks import integer
 
 from agents.evaluation.goals import env_goals, goal_of
 

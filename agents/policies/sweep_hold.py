@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drop_env.envs.checks import integer
+from drop_env.checks import integer
 
 
 @dataclass

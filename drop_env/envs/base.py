@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .checks import integer
+from ..checks import integer
 from .checks import seed as check_seed
 from .config import EnvConfig, split_kwargs
 from .core import DropCore

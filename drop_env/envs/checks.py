@@ -1,52 +1,8 @@
-"""Checks of the numbers the environments and the agents take.
-
-Any real (integral) number type is accepted, numpy scalars included, and returned as a
-plain ``float`` (``int``), so that what is stored, compared and written to a config file
-does not depend on where a value came from. A value of the wrong type raises
-``TypeError``, one out of range ``ValueError``; both name the value and the accepted range.
-"""
+"""The checks of the environments' own parameters (a task's ring, a seed, a success
+threshold), on the numbers of :mod:`drop_env.checks` and with its contract."""
 from __future__ import annotations
 
-import math
-import numbers
-
-import numpy as np
-
-
-def _interval(low, high, low_open: bool) -> str:
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
-    return f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high is None else ']'}"
-
-
-def real(name: str, value, *, low=None, high=None, low_open: bool = False, hint: str = "") -> float:
-    """``value`` as a float, finite and in [low, high] ((low, high] with ``low_open``)."""
-    where = _interval(low, high, low_open)
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name}={value!r} must be a real number in {where}; {hint}".rstrip("; "))
-    x = float(value)
-    ok = math.isfinite(x) and (low is None or (x > low if low_open else x >= low)) and (high is None or x <= high)
-    if not ok:
-        raise ValueError(f"{name}={value!r} must be a finite number in {where}; {hint}".rstrip("; "))
-    return x
-
-
-def integer(name: str, value, *, low: int | None = None, hint: str = "") -> int:
-    """``value`` as an int, >= low."""
-    bound = "" if low is None else f" >= {low}"
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name}={value!r} must be an integer{bound}; {hint}".rstrip("; "))
-    n = int(value)
-    if low is not None and n < low:
-        raise ValueError(f"{name}={value!r} must be an integer{bound}; {hint}".rstrip("; "))
-    return n
-
-
-def flag(name: str, value) -> bool:
-    """``value`` as a bool (Python's or numpy's)."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name}={value!r} must be True or False")
-    return bool(value)
+from ..checks import integer, real
 
 
 def ring_index(value) -> int:

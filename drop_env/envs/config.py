@@ -14,7 +14,7 @@ from ..network.spec import NetworkSpec
 from ..kernel.backends import BACKENDS
 from ..physics.stability import Stability
 from ..scene import Scene
-from .checks import flag, integer, real
+from ..checks import flag, integer, real
 
 OBS_MODES = ("features", "full")
 

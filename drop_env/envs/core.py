@@ -17,7 +17,7 @@ from gymnasium.utils import seeding
 from ..observables import polygon_modes, radii
 from ..kernel import build_kernel
 from ..physics.state import State
-from .checks import integer
+from ..checks import integer
 from .config import EnvConfig
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..observables import radii
 from ..network.network import Network
-from .checks import integer, real, ring_index, success_threshold
+from ..checks import integer, real
+from .checks import ring_index, success_threshold
 from .polygon_task import success
 from .strobe import StrobeBuffer
 

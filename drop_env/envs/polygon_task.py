@@ -7,7 +7,8 @@ import numpy as np
 
 from ..observables import polygon_modes, radii
 from ..network.network import Network
-from .checks import integer, real, ring_index, success_threshold
+from ..checks import integer, real
+from .checks import ring_index, success_threshold
 
 
 @dataclass(frozen=True)

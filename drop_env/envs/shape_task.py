@@ -22,7 +22,8 @@ import numpy as np
 from gymnasium import spaces
 
 from ..network.network import Network
-from .checks import integer, real, ring_index, success_threshold
+from ..checks import integer, real
+from .checks import ring_index, success_threshold
 from .polygon_task import PolygonTask, ring_lobes, success
 from .v1 import REACHABLE_LOBES
 

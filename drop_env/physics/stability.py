@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .validation import flag, real
+from ..checks import flag, real
 
 OK, NONFINITE, COMPRESSED, ENERGY, STEP_SIZE, FOLDED = 0, 1, 2, 3, 4, 5
 REASONS = {
