@@ -224,6 +224,35 @@ def test_a_cold_compile_says_so_and_a_warm_start_does_not(tmp_path):
     assert "compiling" not in runs[1].stderr
 
 
+# A batch of 35 (two chunks of the numba kernel) against each member alone, printed as hex.
+_COMPILED_AND_CACHED = """
+import numpy as np
+from drop_env import Scene, build_kernel
+k = build_kernel(Scene(damping="relative", dt=0.01))
+a = np.linspace(0.5, 6.0, 35); f = np.linspace(0.6, 1.9, 35)
+st = k.initial_state(35, perturbation=0.05, rng=3)
+together = k.advance(st, 200, a, f).state.positions
+alone = np.stack([k.advance(st.select(m), 200, a[m], f[m]).state.positions[0] for m in range(35)])
+print(together.tobytes().hex(), alone.tobytes().hex())
+"""
+
+
+@pytest.mark.slow
+def test_compiled_and_cached_kernels_round_alike(tmp_path):
+    """From an empty numba cache (both entries compiled in the process) and from the cache
+    the first process wrote, the batched and the one-member entry give the same bits, and
+    so do the two processes: a rerun of a script repeats its first run."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    runs = [subprocess.run([sys.executable, "-c", _COMPILED_AND_CACHED], env=env, capture_output=True, text=True,
+                           check=True).stdout.split() for _ in range(2)]
+    assert runs[0][0] == runs[0][1] and runs[1][0] == runs[1][1]
+    assert runs[0] == runs[1]
+
+
 @pytest.mark.parametrize("backend, options", [("numpy", {}), ("numba", {"chunk": 4, "threads": 1}),
                                               ("torch", {"dtype": "float32"})])
 def test_a_kernel_pickles_as_its_scene_and_options(backend, options):
