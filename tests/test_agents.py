@@ -3,15 +3,19 @@ files, and every baseline run on short episodes."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from agents import baselines
-from agents.env_factory import UserError, check_env_id, parse_env_kwargs
-from agents.evaluate import evaluate, iqm, main as evaluate_main, run_episodes, summarize
-from agents.hyperparams import DEFAULT_FILE, PPOConfig
+from agents import policies as baselines
+from agents.evaluation.env_factory import UserError, check_env_id, parse_env_kwargs
+from agents.evaluate import main as evaluate_main
+from agents.evaluation.rollouts import run_episodes
+from agents.evaluation.scoring import evaluate, summarize
+from agents.evaluation.stats import iqm
+from agents.training.hyperparams import DEFAULT_FILE, PPOConfig
 
 # Short episodes: 10 control intervals of 0.1 (100 substeps, a multiple of both tasks'
 # sample_every), so a baseline's whole evaluation is a few thousand substeps per member;
@@ -19,6 +23,7 @@ from agents.hyperparams import DEFAULT_FILE, PPOConfig
 # the run (the numba kernel is tested in test_backends.py).
 SHORT = {"control_interval": 0.1, "max_episode_steps": 10, "backend": "numpy"}
 LOCK, POLY = "drop_env/DropLocking-v0", "drop_env/DropPolygon-v0"
+STUDY_DATA = Path(__file__).resolve().parents[1] / "docs" / "data" / "baselines"  # the study's, in the checkout
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -94,7 +99,7 @@ def test_constant_forcing_maps_back_to_the_env_action():
 
 
 def test_grid_search_returns_the_best_cell():
-    g = baselines.grid_search_constant(POLY, SHORT, na=2, nf=3)
+    g = baselines.grid_search(POLY, SHORT, na=2, nf=3)
     assert g.a.tolist() == [0.0, 8.0] and g.f.tolist() == [1.0, 1.5, 2.0]
     assert g.returns.shape == (2, 3)
     i, j = np.unravel_index(np.argmax(g.returns), g.returns.shape)
@@ -164,18 +169,17 @@ def test_agents_take_numpy_numbers():
     assert (c.dwell, c.patience) == (2, 1)
     r = evaluate(LOCK, [p], np.int64(1), SHORT)
     assert r["episodes"] == 1
-    g = baselines.grid_search_constant(POLY, SHORT, na=np.int64(1), nf=np.int64(2))
+    g = baselines.grid_search(POLY, SHORT, na=np.int64(1), nf=np.int64(2))
     assert g.returns.shape == (1, 2) and g.policy.forcing == (g.best_a, g.best_f)
     assert PPOConfig(n_envs=np.int64(2), n_steps=8, batch_size=16, gamma=np.float32(0.5)).n_envs == 2
 
 
-def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
-    """docs/BASELINES.md's prose comes from agents/results_report.md: every section of it
+def test_baselines_report_renders_from_cached_runs(tmp_path):
+    """docs/BASELINES.md's prose comes from agents/studies/results_report.md: every section of it
     renders from a cache of runs (synthetic numbers here)."""
-    from agents import results as R
-    from agents.ppo import write_episodes
+    from agents.studies import report_v0 as R
+    from agents.training.ppo import write_episodes
 
-    monkeypatch.setattr(R, "FIGURES", tmp_path / "figures")
     cache = tmp_path / "cache"
     ev = {"mean": 10.0, "std": 1.5, "iqm": 9.5, "median": 9.0, "seed_means": [9.0, 11.0], "seeds": 2, "episodes": 8,
           "returns": [[1.0] * 8] * 2, "task_per_step": 0.05, "blow_ups": 0, "seconds": 12.3}
@@ -196,7 +200,7 @@ def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
             (run / "train.json").write_text(train_json)
         for name in R.SWEEP:
             (sd / f"eval-{name.replace(' ', '-')}.json").write_text(json.dumps(ev))
-    text = R.report(cache, 2)
+    text = R.report(cache, 2, tmp_path / "figures")
     for piece in ("# Baselines: PPO against random", "## drop_env/DropLocking-v0 (default target: target_ratio=1)",
                   "| best constant (a′=8.00, f′=1.00) | 10.0 ± 1.5 |", "PPO, tuned: gamma 0.99 (2 seeds)",
                   "first exceeds 0.01 at step 57", "The grid search held each of 2 × 2 constant forcings",
@@ -207,15 +211,33 @@ def test_baselines_report_renders_from_cached_runs(tmp_path, monkeypatch):
     assert "{" not in text and "<!--" not in text
 
 
-# -- the best constant train.py prints against (agents/constant_reference.py) ------------
+def test_every_baseline_follows_the_policy_protocol():
+    from agents.policies import Policy
+
+    policies = [baselines.RandomPolicy(), baselines.ConstantPolicy((0.0, 0.0)), baselines.GridPolicy(np.zeros((1, 2))),
+                baselines.SweepHoldController(), baselines.SchedulePolicy.constant((0.0, 0.0)),
+                baselines.QuenchController({-1: (0.0, 0.0)})]
+    assert all(isinstance(p, Policy) for p in policies)
+
+    class NoStart:
+        name = "no-start"
+
+        def act(self, obs, info):
+            return np.zeros((1, 2))
+
+    assert not isinstance(NoStart(), Policy)
+
+
+# -- the best constant train.py prints against (agents/policies/constant_reference.py) ---
 def test_the_reference_is_the_studys_best_constant_for_the_default_id(tmp_path, monkeypatch):
     """train.py's verdict is against the constant docs/BASELINES.md reports, read from the
     study's JSON (no grid runs) and held as the action of the study's grid cell."""
-    import agents.evaluate
-    from agents import constant_reference, results_v1
-    from agents.env_factory import DEFAULT_ENV
+    import agents.evaluation.scoring
+    import agents.policies.grid
+    from agents.evaluation.env_factory import DEFAULT_ENV
+    from agents.policies import constant_reference
 
-    study = json.loads((results_v1.DATA / f"{DEFAULT_ENV.split('/')[-1]}.json").read_text())
+    study = json.loads((STUDY_DATA / f"{DEFAULT_ENV.split('/')[-1]}.json").read_text())
     assert study["env"] == DEFAULT_ENV and study["plan"]["env_kwargs"] == {}  # train.py's default kwargs
 
     def no_grid(*args, **kwargs):
@@ -228,15 +250,15 @@ def test_the_reference_is_the_studys_best_constant_for_the_default_id(tmp_path, 
         return {"env_kwargs": {}, "mean": 1.0, "std": 0.0, "iqm": 1.0, "episodes": episodes,
                 "returns": [[1.0] * episodes], "task_per_step": 0.0}
 
-    monkeypatch.setattr(baselines, "grid_evaluate", no_grid)
-    monkeypatch.setattr(agents.evaluate, "evaluate", scored)
-    ref = constant_reference.best_constant(DEFAULT_ENV, {}, 3, tmp_path)
+    monkeypatch.setattr(agents.policies.grid, "grid_search", no_grid)
+    monkeypatch.setattr(agents.evaluation.scoring, "evaluate", scored)
+    ref = constant_reference.best_constant(DEFAULT_ENV, {}, 3, tmp_path, study_data=STUDY_DATA)
     want = study["policies"]["best-constant"]["forcing"]
     assert (ref["a"], ref["f"]) == held[0].forcing == (want["a"], want["f"])
-    assert ref["source"] == f"the study's, docs/data/baselines/{DEFAULT_ENV.split('/')[-1]}.json"
+    assert ref["source"] == f"the study's, {STUDY_DATA / DEFAULT_ENV.split('/')[-1]}.json"
     i, j = study["grid"]["a"].index(want["a"]), study["grid"]["f"].index(want["f"])
     na, nf = study["plan"]["grid"]
-    cell = np.array([np.linspace(-1, 1, na)[i], np.linspace(-1, 1, nf)[j]], np.float32)  # as grid_evaluate held it
+    cell = np.array([np.linspace(-1, 1, na)[i], np.linspace(-1, 1, nf)[j]], np.float32)  # as grid_search held it
     np.testing.assert_array_equal(np.float32(held[0].action), cell)
     assert ref["episodes"] == 3 and ref["train_return"] == study["policies"]["best-constant"]["training_return"]
 
@@ -245,10 +267,12 @@ def test_the_fallback_grid_is_at_least_as_fine_as_the_studys():
     """Without the study's data (a wheel install) or for other env kwargs, the grid search
     has at least the study's points and training episodes; and the study's constant is the
     best cell of its grid, the cell that search picks on the study's settings."""
-    from agents import constant_reference, results_v1
+    from agents.policies import constant_reference
+    from agents.studies.v1_plan import Plan
 
     na, nf, m = constant_reference.study_grid()
-    for path in (results_v1.DATA / f"{results_v1.short(env_id)}.json" for env_id in results_v1.IDS):
+    assert (na, nf, m) == (*Plan().grid, Plan().grid_episodes)
+    for path in (STUDY_DATA / f"{env_id.split('/')[-1]}.json" for env_id in Plan().ids):
         study = json.loads(path.read_text())
         (sa, sf), sm = study["plan"]["grid"], study["plan"]["grid_episodes"]
         assert na >= sa and nf >= sf and m >= sm, path.name
@@ -259,18 +283,19 @@ def test_the_fallback_grid_is_at_least_as_fine_as_the_studys():
 
 
 def test_the_grid_stands_in_where_the_study_has_no_constant(tmp_path):
-    from agents import constant_reference
-    from agents.env_factory import DEFAULT_ENV
+    from agents.evaluation.env_factory import DEFAULT_ENV
+    from agents.policies import constant_reference
 
-    assert constant_reference.study_constant(DEFAULT_ENV, {}) is not None
+    assert constant_reference.study_constant(DEFAULT_ENV, {}, STUDY_DATA) is not None
     assert constant_reference.study_constant(DEFAULT_ENV, {}, tmp_path / "no-docs") is None  # a wheel install
-    assert constant_reference.study_constant(DEFAULT_ENV, SHORT) is None  # other env kwargs
-    assert constant_reference.study_constant(POLY, {}) is None  # an id the study did not run
-    ref = constant_reference.best_constant(DEFAULT_ENV, SHORT, 2, tmp_path)
+    assert constant_reference.study_constant(DEFAULT_ENV, {}, None) is None
+    assert constant_reference.study_constant(DEFAULT_ENV, SHORT, STUDY_DATA) is None  # other env kwargs
+    assert constant_reference.study_constant(POLY, {}, STUDY_DATA) is None  # an id the study did not run
+    ref = constant_reference.best_constant(DEFAULT_ENV, SHORT, 2, tmp_path, study_data=STUDY_DATA)
     na, nf, m = constant_reference.study_grid()
     assert ref["source"] == f"the best of a {na} × {nf} grid, {m} training episodes per cell"
-    g = baselines.grid_evaluate(DEFAULT_ENV, SHORT, na, nf, episodes=m)
+    g = baselines.grid_search(DEFAULT_ENV, SHORT, na, nf, episodes=m)
     assert (ref["a"], ref["f"]) == tuple(float(v) for v in g.forcing[g.best()])
-    assert ref["train_return"] == float(g.returns[g.best()].mean())
+    assert ref["train_return"] == g.best_return
     again = evaluate(DEFAULT_ENV, [baselines.ConstantPolicy(tuple(ref["action"]))], 2, SHORT)
     assert ref["returns"] == again["returns"]

@@ -1,6 +1,6 @@
 """Which targets can forcing reach? Grid-search constant forcing and run a random policy.
 
-    python -m drop_env.envs.achievability [--na 13] [--nf 21] [--random 32] [--write]
+    python -m drop_env.envs.achievability [--na 13] [--nf 21] [--random 32] [--out docs]
                                           [--kw damping=relative --kw b=0.5 ...]
     python -m drop_env.envs.achievability --id drop_env/DropShape-v1 --json   # a v1 id
 
@@ -8,10 +8,11 @@ For each id, every cell of a grid over (a′, f′) (the whole action box) is on
 ONE vector env, held at its constant action for a full episode; the per-step reward of
 every target is read from ``info`` (``lobe_shares`` / ``lock_scores`` hold the task score
 of every target, so one run serves all targets). A random policy (uniform actions each
-step) runs as another batch. With ``--write`` the table replaces the marked section of
-docs/ENVIRONMENTS.md. A target is *reachable* when its best constant forcing earns a
-mean task reward >= 0.5 per step; the suggested default is the reachable target where
-control matters most (largest gap between the best constant forcing and random).
+step) runs as another batch. With ``--out DIR`` the table replaces the marked section of
+``DIR/ENVIRONMENTS.md`` (``--out docs``: docs/ENVIRONMENTS.md, on purpose). A target is
+*reachable* when its best constant forcing earns a mean task reward >= 0.5 per step; the
+suggested default is the reachable target where control matters most (largest gap
+between the best constant forcing and random).
 
 The v1 ids (``--id``; v1 grids default to steps of 0.25 in a′ and 0.025 in f′ over the v1
 box, episodes of the registered length) are read more strictly: a target is reachable
@@ -39,11 +40,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from . import MAX_EPISODE_STEPS, v1
+from . import MAX_EPISODE_STEPS, rollout, v1
 from .locking_task import CANDIDATE_RATIOS
 
 REACHABLE = 0.5
-DOC = Path(__file__).resolve().parents[2] / "docs" / "ENVIRONMENTS.md"
+DOC = "ENVIRONMENTS.md"  # the document in --out whose marked section the v0 table is
 BEGIN, END = "<!-- achievability:begin -->", "<!-- achievability:end -->"
 
 TASKS = {
@@ -53,7 +54,9 @@ TASKS = {
     "drop_env/DropPolygon-v1": ("lobe_shares", tuple(range(1, 13)), "target_lobes"),
     "drop_env/DropLocking-v1": ("lock_scores", CANDIDATE_RATIOS, "target_ratio"),
 }
-V1_IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
+# the shape survey takes each goal's constant from the polygon survey
+POLYGON_V1, SHAPE_V1 = "drop_env/DropPolygon-v1", "drop_env/DropShape-v1"
+V1_IDS = (POLYGON_V1, "drop_env/DropLocking-v1", SHAPE_V1)
 V1_GRID = (25, 19)  # steps of 0.25 in a′ and 0.025 in f′ over the v1 box: narrow tongues show
 SHAPE_GRID = (7, 10)  # a′ steps of 1, f′ of 0.05; the per-goal best cells are added to it
 
@@ -83,22 +86,24 @@ def episode_scores(env, env_id: str, actions_of, steps: int, seed: int, desc: st
     """Mean per-step task score of every target for the members of ``env`` over one
     episode of ``steps`` steps, counting only steps before a member's episode ends
     (blow-up), and the blow-up flags. ``actions_of(t)`` gives the actions of step t."""
+    key, targets, _ = TASKS[env_id]
+    total = np.zeros((env.num_envs, len(targets)))
+
+    def observe(step) -> None:
+        total[:] += np.where(step.running[:, None], np.asarray(step.info[key])[:, : len(targets)], 0.0)
+
+    ep = _run(env, lambda t, obs: actions_of(t), seed, observe, steps, desc)
+    return total / steps, ep.terminated
+
+
+def _run(env, actions_of, seed, observe, steps: int, desc: str):
+    """The episode loop (:func:`drop_env.envs.rollout.run`) with a progress bar; closes ``env``."""
     from tqdm import tqdm
 
-    key, targets, _ = TASKS[env_id]
-    batch = env.num_envs
-    env.reset(seed=seed)
-    total = np.zeros((batch, len(targets)))
-    running = np.ones(batch, bool)
-    blew_up = np.zeros(batch, bool)
-    for t in tqdm(range(steps), desc=desc, leave=False, file=sys.stderr, mininterval=5.0):
-        _, _, terminated, _, info = env.step(actions_of(t))
-        scores = np.asarray(info[key])[:, : len(targets)]
-        total += np.where(running[:, None], scores, 0.0)
-        blew_up |= running & terminated
-        running &= ~terminated
+    with tqdm(total=steps, desc=desc, leave=False, file=sys.stderr, mininterval=5.0) as bar:
+        ep = rollout.run(env, rollout.Scripted(actions_of), seed, observe, bar)
     env.close()
-    return total / steps, blew_up
+    return ep
 
 
 def survey(env_id: str, na: int, nf: int, n_random: int, steps: int, seed: int, kwargs: dict) -> dict:
@@ -137,27 +142,21 @@ def _grid(na: int, nf: int) -> np.ndarray:
 def v1_episode(env, actions_of, steps: int, seeds, key: str | None, desc: str) -> dict:
     """One episode of every member of the vector env ``env`` (reset with ``seeds``, one per
     member), counting only steps before a member's episode ends: the per-step scores of
-    every target under ``key`` (the step a member ends gets none), the rewards, and the
+    every target under ``key`` (the step a member ends gets none), the returns, the
     blow-up flags, and ``other``, the reward less the task score (control cost, penalty).
     ``actions_of(t, obs)`` gives the actions of step t."""
-    from tqdm import tqdm
+    scores, other = [], np.zeros((steps, env.num_envs))
 
-    batch = env.num_envs
-    obs, _ = env.reset(seed=list(seeds))
-    scores, rewards, other = [], np.zeros((steps, batch)), np.zeros((steps, batch))
-    running = np.ones(batch, bool)
-    blew_up = np.zeros(batch, bool)
-    for t in tqdm(range(steps), desc=desc, leave=False, file=sys.stderr, mininterval=5.0):
-        obs, reward, terminated, _, info = env.step(actions_of(t, obs))
-        rewards[t] = np.where(running, reward, 0.0)
-        other[t] = np.where(running, reward - info["reward_task"], 0.0)  # control cost and penalty
+    def observe(step) -> None:
+        other[step.t] = np.where(step.running, step.reward - step.info["reward_task"], 0.0)  # control cost and penalty
         if key is not None:
-            scores.append(np.where((running & ~terminated)[:, None], np.asarray(info[key], float), 0.0))
-        blew_up |= running & terminated
-        running &= ~terminated
-    env.close()
-    return {"scores": np.array(scores) if key is not None else None, "rewards": rewards, "other": other,
-            "blew_up": blew_up}
+            scores.append(np.where((step.running & ~step.terminated)[:, None], np.asarray(step.info[key], float), 0.0))
+
+    ep = _run(env, actions_of, list(seeds), observe, steps, desc)
+    if key is not None:  # the steps after every member ended score nothing
+        scores += [np.zeros_like(scores[0])] * (steps - len(scores))
+    return {"scores": np.array(scores) if key is not None else None, "returns": ep.returns, "other": other,
+            "blew_up": ep.terminated}
 
 
 def _on_edge(u: np.ndarray) -> bool:
@@ -216,7 +215,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
                  kwargs: dict) -> dict:
     """DropShape-v1 under single constants (a grid plus every goal's best cells), the
     per-goal oracle and a random policy, each over the same ``n_seeds`` goal schedules."""
-    env_id = "drop_env/DropShape-v1"
+    env_id = SHAPE_V1
     probe = vector_env(env_id, 1, steps, kwargs)
     goals = tuple(int(g) for g in probe.unwrapped.core.task.goals)
     core = probe.unwrapped.core
@@ -243,7 +242,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
     env = vector_env(env_id, len(members), steps, kwargs)
     a_vals, f_vals = (x[::n_seeds] for x in env.unwrapped.core.map_actions(members))
     const = v1_episode(env, lambda t, o: members, steps, seeds * len(cells), None, f"{env_id} constants")
-    per_seed = const["rewards"].sum(axis=0).reshape(len(cells), n_seeds)
+    per_seed = const["returns"].reshape(len(cells), n_seeds)
     returns = per_seed.mean(axis=1)
     best = int(np.argmax(returns))
 
@@ -254,7 +253,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
 
     orc = v1_episode(vector_env(env_id, 2 * n_seeds, steps, kwargs), oracle, steps, seeds * 2, None,
                      f"{env_id} oracle")
-    by_set = {"episode": orc["rewards"].sum(axis=0)[:n_seeds], "held": orc["rewards"].sum(axis=0)[n_seeds:]}
+    by_set = {"episode": orc["returns"][:n_seeds], "held": orc["returns"][n_seeds:]}
     chosen = max(by_set, key=lambda k: by_set[k].mean())
     offset = n_grid + (0 if chosen == "episode" else len(goals))
     orc_returns = by_set[chosen]
@@ -273,7 +272,7 @@ def survey_shape(polygon: dict, na: int, nf: int, n_seeds: int, n_random: int, s
         "oracle_return": oracle_return, "oracle_return_std": float(orc_returns.std()),
         "best_single_constant": [float(a_vals[best]), float(f_vals[best])],
         "best_single_constant_return": float(returns[best]),
-        "random_return": float(rnd["rewards"].sum(axis=0).mean()),
+        "random_return": float(rnd["returns"].mean()),
         # the spread over goal schedules: each seed's best-single-constant return and oracle return
         "best_single_constant_return_per_seed": per_seed[best].tolist(),
         "oracle_return_per_seed": orc_returns.tolist(),
@@ -325,11 +324,11 @@ def markdown_shape(res: dict) -> str:
         f"(blow-ups: {res['blow_ups']})", ""])
 
 
-def markdown(results: list[dict], seconds: float) -> str:
+def markdown(results: list[dict], seconds: float, out: str = "docs") -> str:
     kw = results[0]["kwargs"]
     kw_text = ", ".join(f"{k}={v!r}" for k, v in kw.items()) if kw else "default keywords"
     lines = [BEGIN, "",
-             f"Measured by `python -m drop_env.envs.achievability --write` in {seconds:.0f} s "
+             f"Measured by `python -m drop_env.envs.achievability --out {out}` in {seconds:.0f} s "
              f"({kw_text}; rewards are the mean task reward per step over one episode of "
              f"{results[0]['steps']} steps, control cost 0).", ""]
     for res in results:
@@ -351,13 +350,17 @@ def markdown(results: list[dict], seconds: float) -> str:
     return "\n".join(lines)
 
 
-def write_doc(section: str) -> None:
-    text = DOC.read_text() if DOC.exists() else ""
+def write_doc(section: str, out: str | Path) -> Path:
+    """Replace the marked section of ``out/ENVIRONMENTS.md`` (append it where there is none)."""
+    doc = Path(out) / DOC
+    text = doc.read_text() if doc.exists() else ""
     if BEGIN in text and END in text:
         text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: section, text, flags=re.S)
     else:
         text = text + "\n## Achievability\n\n" + section + "\n"
-    DOC.write_text(text)
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(text)
+    return doc
 
 
 def main(argv=None) -> None:
@@ -373,7 +376,7 @@ def main(argv=None) -> None:
     p.add_argument("--ids", nargs="*", default=None, help="env ids to survey (default: the v0 ids)")
     p.add_argument("--id", action="append", default=[], help="an env id to survey (repeatable)")
     p.add_argument("--kw", action="append", default=[], help="an env keyword as key=value (repeatable)")
-    p.add_argument("--write", action="store_true", help="write the v0 table into docs/ENVIRONMENTS.md")
+    p.add_argument("--out", default=None, help="write the v0 table into OUT/ENVIRONMENTS.md (--out docs: docs/)")
     p.add_argument("--json", action="store_true", help="put every figure into the last line's JSON")
     args = p.parse_args(argv)
     ids = list(args.id) + list(args.ids or [])
@@ -388,10 +391,10 @@ def main(argv=None) -> None:
     results = [survey(i, args.na or 13, args.nf or 21, args.random, args.steps or MAX_EPISODE_STEPS, args.seed,
                       kwargs) for i in v0_ids]
     if results:
-        section = markdown(results, time.perf_counter() - t0)
+        section = markdown(results, time.perf_counter() - t0, args.out or "docs")
         print(section)
-        if args.write:
-            write_doc(section)
+        if args.out:
+            write_doc(section, args.out)
     summary = {"ids": {r["id"]: {"suggested_default": r["suggested_default"]} for r in results}}
     full = {"v0": results}
     v1_results = {}
@@ -399,8 +402,8 @@ def main(argv=None) -> None:
     def steps_of(env_id):
         return args.steps or gym.spec(env_id).max_episode_steps
 
-    for env_id in [i for i in V1_IDS if i in ids or (i == "drop_env/DropPolygon-v1" and "drop_env/DropShape-v1" in ids)]:
-        if env_id == "drop_env/DropShape-v1":
+    for env_id in [i for i in V1_IDS if i in ids or (i == POLYGON_V1 and SHAPE_V1 in ids)]:
+        if env_id == SHAPE_V1:
             continue
         res = survey_v1(env_id, args.na or V1_GRID[0], args.nf or V1_GRID[1], args.random, steps_of(env_id),
                         args.seed, kwargs)
@@ -409,10 +412,10 @@ def main(argv=None) -> None:
         summary["ids"][env_id] = {"suggested_default": res["suggested_default"]}
         key = "reachable_polygon_targets" if res["target_name"] == "target_lobes" else "reachable_locking_targets"
         summary[key] = res["reachable"]
-    if "drop_env/DropShape-v1" in ids:
-        polygon = v1_results["drop_env/DropPolygon-v1"]
+    if SHAPE_V1 in ids:
+        polygon = v1_results[POLYGON_V1]
         res = survey_shape(polygon, args.shape_grid[0], args.shape_grid[1], args.seeds, args.random,
-                           steps_of("drop_env/DropShape-v1"), args.seed, kwargs)
+                           steps_of(SHAPE_V1), args.seed, kwargs)
         v1_results[res["id"]] = res
         print(markdown_shape(res))
         summary["single_constant_over_oracle"] = res["single_constant_over_oracle"]

@@ -15,7 +15,7 @@ from ..network.spec import NetworkSpec
 from ..kernel.backends import BACKENDS
 from ..physics.stability import Stability
 from ..scene import Scene
-from .checks import flag, integer, real
+from ..checks import flag, integer, real
 from .dynamics import value_range
 from .starts import HeldProtocol, check_constants_in_box, held_constants, parse_start
 

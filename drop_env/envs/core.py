@@ -17,7 +17,7 @@ from gymnasium.utils import seeding
 from ..observables import polygon_modes, radii
 from ..kernel import build_kernel
 from ..physics.state import State
-from .checks import integer
+from ..checks import integer
 from .config import EnvConfig
 from .dynamics import Dynamics
 from .starts import RANDOM, RELAXED, HeldPool, build_pool, parse_start

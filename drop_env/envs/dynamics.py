@@ -30,9 +30,9 @@ import math
 import numpy as np
 
 from ..physics.energy import kinetic_energy, potential_energy
-from ..physics.forces import forcing_directions
+from ..physics.forces import radial_forcing
 from ..physics.stability import NONFINITE
-from .checks import real
+from ..checks import real
 
 
 def value_range(name: str, value, *, positive: bool, hint: str) -> tuple[float, float] | None:
@@ -125,7 +125,8 @@ class Dynamics:
         due = np.flatnonzero((self.next_kick == step) & state.alive)
         if len(due) == 0:
             return due
-        c = forcing_directions(state.positions[due])  # (b, N, 2)
+        x = state.positions[due]
+        c = np.stack(radial_forcing(x[..., 0], x[..., 1], 1.0, np.sqrt), axis=-1)  # (b, N, 2): ĉ of every mass
         n_free = int(self.free.sum())
         for row, i in enumerate(due):
             rng = self.generators[i]

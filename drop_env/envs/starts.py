@@ -37,7 +37,7 @@ import numpy as np
 from ..kernel import build_kernel
 from ..observables import radii
 from ..physics.stability import OK
-from .checks import integer, real
+from ..checks import integer, real
 from .interval import polygon_interval
 
 RELAXED, RANDOM, HELD = "relaxed", "random", "held:"

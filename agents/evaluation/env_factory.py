@@ -25,6 +25,15 @@ def _tuples(value):
     return value
 
 
+def plain(value):
+    """YAML/JSON-safe: tuples as lists."""
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    return value
+
+
 def parse_env_kwargs(text: str | dict | None) -> dict:
     """``'{"target_ratio": 4}'`` (JSON) or ``'target_ratio=4 a_range=[0,6]'`` (key=value
     pairs, values read as JSON, else kept as strings) as a dict."""
@@ -82,6 +91,14 @@ def check_env_id(env_id: str) -> gym.envs.registration.EnvSpec:
 def is_batched(env_id: str) -> bool:
     """Whether the id has a vector entry point (the drop ids: one kernel call per step)."""
     return check_env_id(env_id).vector_entry_point is not None
+
+
+def episode_steps(env_id: str, env_kwargs: dict | None = None) -> int:
+    """The steps of a full episode: the ``max_episode_steps`` given, else the id's limit."""
+    steps = (env_kwargs or {}).get("max_episode_steps") or gym.spec(env_id).max_episode_steps
+    if not steps:
+        raise ValueError(f"{env_id} has no time limit; give max_episode_steps in the env kwargs")
+    return int(steps)
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int | None, env_kwargs: dict):
