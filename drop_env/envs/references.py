@@ -44,7 +44,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from . import v1, v2
+from . import rollout, v1, v2
 
 REACHED = 0.5
 IDS = ("drop_env/DropPolygon-v2", "drop_env/DropLocking-v2", "drop_env/DropShape-v2")
@@ -80,10 +80,8 @@ def to_forcing(u) -> tuple[np.ndarray, np.ndarray]:
     return a_lo + (u[..., 0] + 1) / 2 * (a_hi - a_lo), f_lo + (u[..., 1] + 1) / 2 * (f_hi - f_lo)
 
 
-def vector_env(env_id: str, n: int, kwargs: dict):
-    # no time limit: episodes() stops them; a member that ends before is reset at the next
-    # step (Gymnasium's default autoreset) and no longer counted
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=None,
+def vector_env(env_id: str, n: int, steps: int, kwargs: dict):
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=steps,
                         **kwargs)
 
 
@@ -156,41 +154,40 @@ def start_rows(start_lobes) -> np.ndarray:
     return np.array([STARTS.index(f"held:{n}") if n else 0 for n in start_lobes])
 
 
-def episodes(env_id: str, policy, seeds, steps: int, kwargs: dict, key: str | None = None,
-             start: str | None = None) -> dict:
-    """One episode of ``steps`` steps per seed under ``policy``: per member the return,
-    whether it blew up and, with ``key``, the mean and last-quarter means of that info
-    entry (scores of every target), counting only steps before a member's episode ended."""
-    env = vector_env(env_id, len(seeds), kwargs)
-    obs, info = env.reset(seed=[int(s) for s in seeds], options={"start": start} if start else None)
-    policy.start(len(seeds), env)
+def episodes(env_id: str, policy, seeds, steps: int, kwargs: dict, key: str | None = None) -> dict:
+    """One episode of ``steps`` steps per seed under ``policy`` (the episode loop,
+    :func:`drop_env.envs.rollout.run`): per member the return, the mean of the reward
+    less the task score per step (control cost, penalty), whether it blew up and, with
+    ``key``, the mean and the last-quarter mean of that info entry (every target's
+    score; the step a member ends in brings none)."""
+    env = vector_env(env_id, len(seeds), steps, kwargs)
     n = len(seeds)
-    running, blew_up = np.ones(n, bool), np.zeros(n, bool)
-    returns, other = np.zeros(n), np.zeros(n)
     quarter = steps - max(1, steps // 4)  # the last quarter: at least the last step
-    total = last = None
-    for t in range(steps):
-        obs, reward, terminated, _, info = env.step(policy.act(obs, info))
-        returns += np.where(running, reward, 0.0)
-        other += np.where(running, reward - info["reward_task"], 0.0)
-        if key is not None:
-            scores = np.where((running & ~terminated)[:, None], np.asarray(info[key], float), 0.0)
-            total = scores if total is None else total + scores
-            if t >= quarter:
-                last = scores if last is None else last + scores
-        blew_up |= running & terminated
-        running &= ~terminated
-    env.close()
-    out = {"returns": returns, "other": other / steps, "blew_up": blew_up}
+    acc = {"other": np.zeros(n)}
     if key is not None:
-        out.update(mean=total / steps, last_quarter=last / (steps - quarter))
+        acc.update(mean=0.0, last_quarter=0.0)
+
+    def observe(step):
+        acc["other"] += np.where(step.running, step.reward - step.info["reward_task"], 0.0)
+        if key is not None:
+            scores = np.where((step.running & ~step.terminated)[:, None], np.asarray(step.info[key], float), 0.0)
+            acc["mean"] = acc["mean"] + scores
+            if step.t >= quarter:
+                acc["last_quarter"] = acc["last_quarter"] + scores
+
+    ep = rollout.run(env, policy, [int(s) for s in seeds], observe)
+    env.close()
+    out = {"returns": ep.returns, "other": acc["other"] / steps, "blew_up": ep.terminated}
+    if key is not None:
+        out.update(mean=acc["mean"] / steps, last_quarter=acc["last_quarter"] / (steps - quarter))
     return out
 
 
 def map_chunk(env_id: str, start: str | None, seed: int, grid: np.ndarray, steps: int, kwargs: dict, key: str) -> dict:
-    """A chunk of a map: every cell of ``grid`` held for one episode from ``start``."""
+    """A chunk of a map: every cell of ``grid`` held for one episode from ``start`` (None:
+    the id's own start)."""
     seeds = MAP_SEED + 10_000 * seed + np.arange(len(grid))
-    out = episodes(env_id, Constant(grid), seeds, steps, kwargs, key, start)
+    out = episodes(env_id, Constant(grid), seeds, steps, kwargs if start is None else dict(kwargs, start=start), key)
     return {k: np.asarray(v) for k, v in out.items()}
 
 
