@@ -284,3 +284,88 @@ def test_a_kernel_pickles_as_its_scene_and_options(backend, options):
     a, b = kernel.advance(st, 20, 4.8, 1.38), again.advance(st, 20, 4.8, 1.38)
     np.testing.assert_array_equal(a.state.positions, b.state.positions)
     np.testing.assert_array_equal(a.record["positions"], b.record["positions"])
+
+
+# Per member b′ and spring stiffness k, as a′ and f′: four members, each its own.
+B_PER_MEMBER = np.array([0.3, 1.0, 2.5, 0.0])
+K_PER_MEMBER = np.array([0.9, 1.0, 1.15, 1.05])
+
+
+@pytest.mark.parametrize("integrator, adaptive", [("rk4", False), ("dopri5", True)], ids=["fixed", "adaptive"])
+@pytest.mark.parametrize("damping", ["axial", "relative"])
+def test_per_member_damping_and_stiffness_agree_with_numpy_reference(damping, integrator, adaptive):
+    """numba agrees with the numpy reference member by member when every member has its
+    own b′ and stiffness, states and records (energies at each member's stiffness), to
+    1e-12 (adaptive: the states to 1e-11, the proposed step size, a difference of nearly
+    equal error sums magnified by 1/rtol, to 1e-7 relative)."""
+    sc = Scene(damping=damping, integrator=integrator, adaptive=adaptive, dt=0.01 if adaptive else 1e-3,
+               record=ALL_RECORDS, record_every=5)
+    a, f = _batch_params(4, 30)
+    runs = []
+    for backend in ("numpy", "numba"):
+        k = build_kernel(sc, backend=backend)
+        st = k.initial_state(4, perturbation=0.05, rng=31, stiffness=K_PER_MEMBER)
+        runs.append(k.advance(st, 200, a, f, b=B_PER_MEMBER, stiffness=K_PER_MEMBER))
+    assert np.all(runs[0].state.status == 0)
+    if adaptive:
+        h0, h1 = (r.state.step_size for r in runs)
+        assert np.abs(h0 - h1).max() <= 1e-7 * np.abs(h0).max()
+        for r in runs:
+            r.state.step_size = h0
+    _assert_rollouts_close(*runs, 1e-11 if adaptive else 1e-12)
+
+
+def test_a_member_with_its_own_damping_and_stiffness_is_that_run_alone():
+    """In a batch of members with different b′ and k, member m equals a batch of one with
+    its b′ and k, bit for bit (numba, chunks of several members and one at a time); with
+    b′ = the scene's and k = 1 it equals the run that names neither."""
+    sc = Scene(damping="axial", record=("positions", "energy"), record_every=10)
+    k = build_kernel(sc)
+    B = 12
+    rng = np.random.default_rng(32)
+    a, f = _batch_params(B, 33)
+    b, stiff = rng.uniform(0.0, 3.0, B), rng.uniform(0.8, 1.2, B)
+    st = k.initial_state(B, perturbation=0.05, rng=34, stiffness=stiff)
+    together = k.advance(st, 300, a, f, b=b, stiffness=stiff)
+    for m in range(B):
+        alone = k.advance(st.select(m), 300, a[m], f[m], b=b[m], stiffness=stiff[m])
+        assert np.array_equal(alone.state.positions[0], together.state.positions[m]), m
+        assert np.array_equal(alone.record["energy"][0], together.record["energy"][m]), m
+    plain_state = k.initial_state(B, perturbation=0.05, rng=34)
+    plain = k.advance(plain_state, 300, a, f)
+    named = k.advance(plain_state, 300, a, f, b=sc.b, stiffness=np.ones(B))
+    for name in ("positions", "energy"):
+        assert np.array_equal(plain.record[name], named.record[name]), name
+
+
+def test_stiffness_is_a_time_rescaling():
+    """k multiplies every spring force: x(t) at stiffness k, damping b′, forcing (a′, f′)
+    is x(τ) at stiffness 1 with τ = √k t, damping b′√k (axial: cubic in the rate),
+    forcing (a′/k, f′/√k); velocities scale by √k, energies by k. RK4 with dt√k is the
+    same computation in τ, so the runs agree to rounding."""
+    k_, b, a, f, dt = 1.21, 0.8, 3.0, 0.9, 0.01
+    s = np.sqrt(k_)
+    stiff = build_kernel(Scene(damping="axial", b=b, dt=dt, record=("positions", "velocities", "energy"),
+                               record_every=10), backend="numpy")
+    unit = build_kernel(Scene(damping="axial", b=b * s, dt=dt * s, record=("positions", "velocities", "energy"),
+                              record_every=10), backend="numpy")
+    x0 = stiff.initial_state(1, perturbation=0.05, rng=35).positions
+    r_k = stiff.advance(stiff.initial_state(1, positions=x0, stiffness=k_), 400, a, f, stiffness=k_)
+    r_1 = unit.advance(unit.initial_state(1, positions=x0), 400, a / k_, f / s)
+    assert np.abs(r_k.record["positions"] - r_1.record["positions"]).max() < 1e-11
+    assert np.abs(r_k.record["velocities"] - s * r_1.record["velocities"]).max() < 1e-11
+    assert np.abs(r_k.record["energy"] - k_ * r_1.record["energy"]).max() < 1e-10
+    assert np.abs(r_k.record["positions"][0, -1] - x0[0]).max() > 0.1  # it moved
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(b=-0.5), r"^b=-0.5 is not a finite number >= 0; b′ is the damping coefficient"),
+    (dict(b=np.array([1.0, np.nan])), r"^b=nan is not a finite number >= 0"),
+    (dict(stiffness=0.0), r"^stiffness=0.0 is not a positive number; the spring stiffness is a positive factor"),
+    (dict(stiffness=np.array([1.0, np.inf])), r"^stiffness=inf is not a finite number >= 0"),
+    (dict(stiffness=np.ones(3)), r"^stiffness has shape \(3,\); give a number or an array of shape \(2,\)"),
+])
+def test_bad_per_member_damping_and_stiffness_are_refused(kwargs, match):
+    k = build_kernel(Scene(), backend="numpy")
+    with pytest.raises(ValueError, match=match):
+        k.advance(k.initial_state(2), 1, 1.0, 1.0, **kwargs)

@@ -443,3 +443,48 @@ def test_references_refuses_bad_arguments_in_one_line(args, message, capsys):
     err = capsys.readouterr().err.strip()
     assert err == f"references: {message}" + ("; use some of ['drop_env/DropPolygon-v2', 'drop_env/DropLocking-v2', "
                                                 "'drop_env/DropShape-v2']" if "unknown" in message else "")
+
+
+def test_damping_and_stiffness_are_drawn_per_episode_and_act():
+    """Each reset draws b′ and k in their ranges from the member's RNG (reported in
+    info); an env whose ranges are the drawn points runs bitwise the same episode, so
+    the drawn values are the ones the kernel runs with, and other values run another."""
+    env = gym.make("drop_env/DropPolygon-v2", start="held:8")
+    drawn = []
+    for seed in range(6):
+        env.reset(seed=seed)
+        info = env.step(HOLD[8])[4]
+        drawn.append((info["b"], info["stiffness"]))
+    b, k = np.array(drawn).T
+    assert np.all((v2.B_RANGE[0] <= b) & (b <= v2.B_RANGE[1])) and len(set(b)) == 6
+    assert np.all((v2.STIFFNESS_RANGE[0] <= k) & (k <= v2.STIFFNESS_RANGE[1])) and len(set(k)) == 6
+
+    def rollout(**kw):
+        e = gym.make("drop_env/DropPolygon-v2", start="held:8", **kw)
+        e.reset(seed=3)
+        return [flat(e.step(u)[0]) for u in np.random.default_rng(1).uniform(-1, 1, (4, 2)).astype(np.float32)]
+
+    b3, k3 = drawn[3]
+    assert rollout() == rollout(b_range=(b3, b3), stiffness_range=(k3, k3))
+    assert rollout() != rollout(b_range=(b3, b3), stiffness_range=(k3 * 1.01, k3 * 1.01))
+
+
+@pytest.mark.parametrize("env_id, kw", [
+    ("drop_env/DropPolygon-v2", dict(start="held:4")),
+    ("drop_env/DropLocking-v2", dict(impulse_rate=0.2, b_range=(0.5, 2.0), stiffness_range=(0.9, 1.1))),
+])
+def test_v2_dynamics_agree_across_backends_member_by_member(env_id, kw):
+    """Per-episode b′ and k, impulses: the numba and the torch backends give the numpy
+    reference's observations and rewards, member by member, to round-off."""
+    pytest.importorskip("torch")
+    n = 3
+    actions = np.random.default_rng(5).uniform(-1, 1, (4, n, 2)).astype(np.float32)
+    runs = {}
+    for backend in ("numpy", "numba", "torch"):
+        venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", backend=backend, **kw)
+        venv.reset(seed=11)
+        runs[backend] = [venv.step(u)[:2] for u in actions]
+    for backend in ("numba", "torch"):
+        for (o1, r1), (o2, r2) in zip(runs["numpy"], runs[backend]):
+            np.testing.assert_allclose(o2, o1, rtol=1e-6, atol=1e-7)  # float32 observations
+            np.testing.assert_allclose(r2, r1, rtol=1e-9, atol=1e-12)

@@ -293,3 +293,20 @@ def test_compiled_substep_agrees_with_numpy_reference():
     sc = Scene(damping="axial", record=("positions",), record_every=10)
     a, f = _batch_params(2, 28)
     _assert_all_agree(*_both(sc, 2, 60, a, f, torch_options={"compile": "compile"}, calls=2, perturbation=0.05), 1e-12)
+
+
+@pytest.mark.parametrize("adaptive", [False, True], ids=["fixed", "adaptive"])
+def test_per_member_damping_and_stiffness_agree_with_numpy_reference(adaptive):
+    """Every member its own b′ and stiffness: torch agrees with the numpy reference member
+    by member (states, records, step counts, force evaluations)."""
+    sc = Scene(damping="axial", integrator="dopri5" if adaptive else "rk4", adaptive=adaptive,
+               dt=0.01 if adaptive else 1e-3, record=ALL_RECORDS, record_every=5)
+    a, f = _batch_params(4, 36)
+    b, k = np.array([0.3, 1.0, 2.5, 0.0]), np.array([0.9, 1.0, 1.15, 1.05])
+    out = []
+    for backend in ("numpy", "torch"):
+        kern = build_kernel(sc, backend=backend)
+        st = kern.initial_state(4, rng=37, perturbation=0.05, stiffness=k)
+        out.append(kern.advance(st, 200, a, f, b=b, stiffness=k))
+    assert np.all(out[0].state.status == 0)
+    _assert_agree(out[0], out[1], 1e-11 if adaptive else 1e-12, step_size_rtol=1e-6 if adaptive else 1e-12)

@@ -75,9 +75,11 @@ class Kernel:
         return self.network.positions
 
     def initial_state(self, batch: int = 1, *, perturbation: float = 0.0, rng=None,
-                      positions=None, velocities=None, phase=0.0) -> State:
+                      positions=None, velocities=None, phase=0.0, stiffness=None) -> State:
         """B members at rest at the scene's start (or at ``positions``), each free mass
-        displaced by a draw from N(0, perturbation²) per coordinate from ``rng``."""
+        displaced by a draw from N(0, perturbation²) per coordinate from ``rng``. Their
+        energy reference (what the energy-growth check measures from) is the energy at
+        the spring ``stiffness`` they will be advanced with (None: 1; a number or (B,))."""
         if not isinstance(batch, numbers.Integral) or batch < 1:
             raise ValueError(f"batch={batch!r} must be an integer >= 1")
         n = self.network.n_masses
@@ -104,20 +106,33 @@ class Kernel:
         pos[:, fixed] = self.network.positions[fixed]
         vel[:, fixed] = 0.0
         ph = wrap_phase(_as_batch("phase", phase, batch, "give the forcing phase in radians", low=None), np.floor)
+        k = 1.0 if stiffness is None else self._stiffness(stiffness, batch)
         return State(
             positions=pos, velocities=vel, phase=ph,
             step=np.zeros(batch, np.int64), status=np.zeros(batch, np.int8),
             fail_step=np.full(batch, -1, np.int64),
-            energy_ref=total_energy(pos, vel, self.network.edges, self.network.rest_lengths),
+            energy_ref=total_energy(pos, vel, self.network.edges, self.network.rest_lengths, k),
             rhs_evals=np.zeros(batch, np.int64), step_size=np.full(batch, float(self.scene.dt)),
             dt=self.scene.dt,
         )
 
-    def advance(self, state: State, n_steps: int, a, f) -> Rollout:
+    @staticmethod
+    def _stiffness(value, batch: int) -> np.ndarray:
+        k = _as_batch("stiffness", value, batch, "the spring stiffness is a positive factor, e.g. 1.0")
+        if not np.all(k > 0):
+            raise ValueError(f"stiffness={float(k[k <= 0][0])!r} is not a positive number; the spring stiffness is "
+                             "a positive factor, e.g. 1.0")
+        return k
+
+    def advance(self, state: State, n_steps: int, a, f, b=None, stiffness=None) -> Rollout:
         """Advance every running member by ``n_steps`` substeps with forcing amplitude
         ``a`` (a′) and frequency ``f`` (f′, cycles per unit time), each a number or (B,).
         The forcing phase is integrated, so a change of f′ between calls never makes
-        the force jump. Returns a new State and the records the scene asked for."""
+        the force jump. ``b`` (damping b′, >= 0) and ``stiffness`` (k > 0, every
+        spring's force and energy times k) are per member too, numbers or (B,); None:
+        the scene's b′ and k = 1 (give the state the energy reference of its stiffness:
+        ``initial_state(stiffness=...)``). Returns a new State and the records the scene
+        asked for."""
         if not isinstance(state, State):
             raise ValueError(f"state must be a State from initial_state(), not {type(state).__name__}")
         n = self.network.n_masses
@@ -133,11 +148,13 @@ class Kernel:
             raise ValueError(f"n_steps={n_steps} is not a multiple of record_every={every}; make it one")
         a = _as_batch("a", a, B, "a′ is the forcing amplitude, e.g. 4.8")
         f = _as_batch("f", f, B, "f′ is the forcing frequency, e.g. 1.38")
+        b = _as_batch("b", self.scene.b if b is None else b, B, "b′ is the damping coefficient, e.g. 1.0")
+        k = np.ones(B) if stiffness is None else self._stiffness(stiffness, B)
         out = state.copy()
         start = out.step.copy()
         n_samples = n_steps // every if self.scene.record else 0
         record = {name: self._buffer(name, B, n_samples) for name in self.scene.record}
-        self._advance(out, int(n_steps), a, 2 * np.pi * f, record)
+        self._advance(out, int(n_steps), a, 2 * np.pi * f, record, b, k)
         # A stopped member's samples repeat its frozen state, and say so: they carry the
         # substep of that state, whichever call the member stopped in.
         steps = np.minimum(start[:, None] + every * np.arange(1, n_samples + 1)[None, :], out.step[:, None])
@@ -148,5 +165,8 @@ class Kernel:
             return np.empty((B, T, self.network.n_masses, 2))
         return np.empty((B, T))
 
-    def _advance(self, state: State, n_steps: int, a: np.ndarray, omega: np.ndarray, record: dict):
+    def _advance(self, state: State, n_steps: int, a: np.ndarray, omega: np.ndarray, record: dict,
+                 b: np.ndarray, stiffness: np.ndarray):
+        """Move ``state`` by ``n_steps`` substeps in place, filling ``record``; ``a``, ``omega``
+        (2π f′), ``b`` and ``stiffness`` are (B,)."""
         raise NotImplementedError

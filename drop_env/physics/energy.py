@@ -23,17 +23,18 @@ def spring_energy(d2, inv_d, rest, inv_rest):
     return lam, rest * neo_hookean_energy(lam, rest * inv_d)
 
 
-def stretches_and_potential(x, edges, rest):
-    """Every spring's stretch (B, E) and the potential energy Σ δ·U(Δ/δ) (B,)."""
+def stretches_and_potential(x, edges, rest, stiffness=1.0):
+    """Every spring's stretch (B, E) and the potential energy k Σ δ·U(Δ/δ) (B,), k the
+    spring stiffness (a number or one per member, (B,))."""
     d, _ = spring_vectors(x, edges)
     d2 = np.einsum("bek,bek->be", d, d)
     lam, u = spring_energy(d2, 1.0 / np.sqrt(d2), rest, 1.0 / rest)
-    return lam, u.sum(axis=-1)
+    return lam, stiffness * u.sum(axis=-1)
 
 
-def potential_energy(x, edges, rest) -> np.ndarray:
-    """Σ over springs of δ·U(Δ/δ): (B,)."""
-    return stretches_and_potential(x, edges, rest)[1]
+def potential_energy(x, edges, rest, stiffness=1.0) -> np.ndarray:
+    """k Σ over springs of δ·U(Δ/δ): (B,)."""
+    return stretches_and_potential(x, edges, rest, stiffness)[1]
 
 
 def mass_kinetic_energy(vx, vy):
@@ -46,8 +47,9 @@ def kinetic_energy(v) -> np.ndarray:
     return mass_kinetic_energy(v[..., 0], v[..., 1]).sum(axis=-1)
 
 
-def total_energy(x, v, edges, rest) -> np.ndarray:
-    return kinetic_energy(v) + potential_energy(x, edges, rest)
+def total_energy(x, v, edges, rest, stiffness=1.0) -> np.ndarray:
+    """Kinetic plus potential energy (B,) at spring stiffness k (a number or (B,))."""
+    return kinetic_energy(v) + potential_energy(x, edges, rest, stiffness)
 
 
 def angular_momentum(x, v) -> np.ndarray:

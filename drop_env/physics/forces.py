@@ -5,8 +5,9 @@ Masses have unit mass, so a force is an acceleration. For a spring from mass i t
 j, with d = x_j − x_i, length Δ = |d|, unit vector u = d/Δ, rest length δ, stretch
 λ = Δ/δ and dv = v_j − v_i, the force on i is (the force on j is its negative):
 
-* neo-Hookean spring: (λ − 1/λ²) u = (1/δ − δ²/Δ³) d (pulls when stretched, pushes hard
-  when compressed);
+* neo-Hookean spring: k (λ − 1/λ²) u = k (1/δ − δ²/Δ³) d (pulls when stretched, pushes
+  hard when compressed), k the spring stiffness (1 in the model; a member's own k when
+  a run varies it, as its b′);
 * damping, one of the readings of the paper (DESIGN.md):
 
   - ``axial``:     b (dΔ/dt)³ u with dΔ/dt = u·dv: resists the change of length only;
@@ -39,11 +40,12 @@ LAW_CODES = dict(zip(DAMPING_LAWS, range(4)))
 RADIUS2_FLOOR = 1e-30
 
 
-def spring_force(law, dx, dy, dvx, dvy, inv_d, inv_rest, rest2, b):
+def spring_force(law, dx, dy, dvx, dvy, inv_d, inv_rest, rest2, b, k=1.0):
     """Force (fx, fy) of a spring on its first mass i, from d = (dx, dy), dv = (dvx, dvy)
-    (not read without damping), 1/Δ, 1/δ, δ² and b′, for a damping law code of
-    :data:`LAW_CODES`. Numbers, arrays or tensors alike."""
-    c = inv_rest - rest2 * inv_d * inv_d * inv_d
+    (not read without damping), 1/Δ, 1/δ, δ², b′ and the stiffness k, for a damping law
+    code of :data:`LAW_CODES`. Numbers, arrays or tensors alike. (k = 1 multiplies
+    exactly: the model's springs round as they always did.)"""
+    c = k * (inv_rest - rest2 * inv_d * inv_d * inv_d)
     if law == AXIAL:
         rate = (dvx * dx + dvy * dy) * inv_d  # dΔ/dt
         c = c + b * rate * rate * rate * inv_d
@@ -62,8 +64,16 @@ def spring_vectors(x: np.ndarray, edges: np.ndarray):
     return d, np.sqrt(np.einsum("bek,bek->be", d, d))
 
 
-def spring_forces(x, v, edges, rest, damping: str, b: float) -> np.ndarray:
-    """Force of each spring on its first mass i: (B, E, 2)."""
+def per_member(value, batch: int):
+    """b′ or k as numpy broadcasts it against (B, E) spring arrays: a number stays one, a
+    (B,) array becomes (B, 1)."""
+    value = np.asarray(value, dtype=float)
+    return value if value.ndim == 0 else value.reshape(batch, 1)
+
+
+def spring_forces(x, v, edges, rest, damping: str, b, stiffness=1.0) -> np.ndarray:
+    """Force of each spring on its first mass i: (B, E, 2); ``b`` and ``stiffness`` a
+    number or one per member (B,)."""
     if damping not in LAW_CODES:
         raise ValueError(f"unknown damping law {damping!r}; use one of {DAMPING_LAWS}")
     # Coordinates first, (2, B, E): each component a contiguous array.
@@ -75,7 +85,9 @@ def spring_forces(x, v, edges, rest, damping: str, b: float) -> np.ndarray:
         vt = np.moveaxis(v, -1, 0)
         dv = vt[:, :, j] - vt[:, :, i]
     inv_d = 1.0 / np.sqrt(dx * dx + dy * dy)
-    fx, fy = spring_force(LAW_CODES[damping], dx, dy, *dv, inv_d, 1.0 / rest, rest * rest, b)
+    B = len(x)
+    fx, fy = spring_force(LAW_CODES[damping], dx, dy, *dv, inv_d, 1.0 / rest, rest * rest, per_member(b, B),
+                          per_member(stiffness, B))
     return np.stack([fx, fy], axis=-1)
 
 
@@ -87,10 +99,10 @@ def radial_forcing(x, y, s, sqrt):
     return g * x, g * y
 
 
-def accelerations(x, v, phase, a, edges, rest, fixed, damping: str, b: float, forcing: bool):
+def accelerations(x, v, phase, a, edges, rest, fixed, damping: str, b, forcing: bool, stiffness=1.0):
     """Acceleration of every mass (B, N, 2) for positions x, velocities v (B, N, 2),
-    forcing phase and amplitude (B,)."""
-    fe = spring_forces(x, v, edges, rest, damping, b)
+    forcing phase and amplitude (B,), damping b′ and spring stiffness (numbers or (B,))."""
+    fe = spring_forces(x, v, edges, rest, damping, b, stiffness)
     acc = np.zeros_like(x)
     np.add.at(acc, (slice(None), edges[:, 0]), fe)
     np.add.at(acc, (slice(None), edges[:, 1]), -fe)

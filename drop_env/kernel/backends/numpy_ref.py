@@ -19,10 +19,10 @@ def _per_member(mask):
 class NumpyKernel(Kernel):
     backend = "numpy"
 
-    def _check(self, x, v, energy_ref):
+    def _check(self, x, v, energy_ref, stiffness):
         """Status code of each member's state (B,) and its energy."""
         net, stab = self.network, self.scene.stability
-        lam, pot = stretches_and_potential(x, net.edges, net.rest_lengths)
+        lam, pot = stretches_and_potential(x, net.edges, net.rest_lengths, stiffness)
         energy = kinetic_energy(v) + pot  # = total_energy, bit for bit
         min_lam = lam.min(axis=1)
         min_area = np.full(len(x), np.inf)
@@ -34,26 +34,27 @@ class NumpyKernel(Kernel):
         code = failure_code(energy - energy_ref, min_lam, min_area, stab.min_stretch, self.energy_growth_bound)
         return code.astype(np.int8), energy
 
-    def _accel(self, a):
-        """The right-hand side for members with forcing amplitudes ``a``."""
+    def _accel(self, a, b, k):
+        """The right-hand side for members with forcing amplitudes ``a``, damping ``b`` and
+        stiffness ``k`` (each (B,), or the members stepped together's)."""
         sc, net = self.scene, self.network
         return lambda x, v, ph: accelerations(x, v, ph, a, net.edges, net.rest_lengths,
-                                              net.fixed, sc.damping, sc.b, sc.forcing)
+                                              net.fixed, sc.damping, b, sc.forcing, k)
 
-    def _advance(self, st, n_steps, a, omega, record):
+    def _advance(self, st, n_steps, a, omega, record, b, stiffness):
         # A member that blows up makes inf/NaN on its way: the checks report it, so
         # numpy's warnings about it would only be noise.
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if self.scene.adaptive:
-                self._run_adaptive(st, n_steps, a, omega, record)
+                self._run_adaptive(st, n_steps, a, omega, record, b, stiffness)
             else:
-                self._run(st, n_steps, a, omega, record)
+                self._run(st, n_steps, a, omega, record, b, stiffness)
 
-    def _start(self, st):
+    def _start(self, st, k):
         """Check the states a call starts from; returns the energy their samples repeat
         while they stay (members stopped in an earlier call hold their last good state,
         and a state that is bad from the start has none: it repeats its reference)."""
-        code, energy = self._check(st.positions, st.velocities, st.energy_ref)
+        code, energy = self._check(st.positions, st.velocities, st.energy_ref, k)
         _, _, st.status[:], st.fail_step[:] = verdict(st.status == OK, code, st.step, st.status, st.fail_step,
                                                       np.where)
         return shown_energy(energy, st.energy_ref, np.where)
@@ -64,12 +65,12 @@ class NumpyKernel(Kernel):
         for name, buf in record.items():
             buf[members, m] = sample[name][members]
 
-    def _run(self, st, n_steps, a, omega, record):
+    def _run(self, st, n_steps, a, omega, record, b, k):
         sc, tab = self.scene, self.tableau
-        accel = self._accel(a)
+        accel = self._accel(a, b, k)
         every = sc.record_every
         x, v, ph = st.positions, st.velocities, st.phase
-        last_energy = self._start(st)
+        last_energy = self._start(st, k)
         everyone = np.arange(st.batch_size)
         acc0 = None  # the FSAL accelerations of the current state, once a step has made them
         for s in range(1, n_steps + 1):
@@ -78,7 +79,7 @@ class NumpyKernel(Kernel):
                 xn, vn, phn, _, stage_acc = rk_step(accel, x, v, ph, omega, sc.dt, tab, acc0)
                 st.rhs_evals[alive] += tab.stages - (acc0 is not None)
                 acc0 = stage_acc[-1] if tab.fsal else None
-                code, energy = self._check(xn, vn, st.energy_ref)
+                code, energy = self._check(xn, vn, st.energy_ref, k)
                 go, _, st.status[:], st.fail_step[:] = verdict(alive, code, st.step + 1, st.status, st.fail_step,
                                                                np.where)
                 # A member that stops keeps its last good state: the one it holds.
@@ -88,14 +89,14 @@ class NumpyKernel(Kernel):
             if record and s % every == 0:
                 self._store(record, s // every - 1, everyone, x, v, last_energy, ph)
 
-    def _run_adaptive(self, st, n_steps, a, omega, record):
+    def _run_adaptive(self, st, n_steps, a, omega, record, b, k):
         """Each member takes its own steps, never across the end of an interval dt; a
         member that stops returns to the state at the end of its last whole interval."""
         sc, tab = self.scene, self.tableau
         dt, every, B = sc.dt, sc.record_every, st.batch_size
         exponent = 1.0 / (min(tab.order, tab.err_order) + 1)
         x, v, ph, h = st.positions, st.velocities, st.phase, st.step_size
-        last_energy = self._start(st)
+        last_energy = self._start(st, k)
         done = np.zeros(B, np.int64)  # intervals completed in this call
         tau = np.zeros(B)  # time into the current interval
         kept = (x.copy(), v.copy(), ph.copy())  # the state at the end of the last interval
@@ -110,7 +111,8 @@ class NumpyKernel(Kernel):
             known = have_acc0[idx]
             a0 = acc0[idx] if known.all() else None
             xi, vi = x[idx], v[idx]
-            xn, vn, phn, (ex, ev), stage_acc = rk_step(self._accel(a[idx]), xi, vi, ph[idx], omega[idx], hi, tab, a0)
+            xn, vn, phn, (ex, ev), stage_acc = rk_step(self._accel(a[idx], b[idx], k[idx]), xi, vi, ph[idx],
+                                                       omega[idx], hi, tab, a0)
             st.rhs_evals[idx] += tab.stages - (a0 is not None)
             err = error_norm(ex, ev, xi, vi, xn, vn, sc.rtol, sc.atol)
             accepted, h[idx], too_small = next_step(h[idx], hi, lands, err, exponent, dt, np.where, np.clip)
@@ -124,7 +126,7 @@ class NumpyKernel(Kernel):
             # energies bit for bit.
             xt, vt = x.copy(), v.copy()
             xt[idx], vt[idx] = xn, vn
-            code, energy = (c[idx] for c in self._check(xt, vt, st.energy_ref))
+            code, energy = (c[idx] for c in self._check(xt, vt, st.energy_ref, k))
             go, stop, st.status[idx], st.fail_step[idx] = trial_verdict(
                 True, accepted, too_small, code, st.step[idx] + 1, st.status[idx], st.fail_step[idx], np.where)
             # A member that stops returns to the state at the end of its last whole interval.
@@ -144,8 +146,8 @@ class NumpyKernel(Kernel):
                     self._store(record, m, rec[done[rec] // every - 1 == m], x, v, last_energy, ph)
         if record:
             # A stopped member repeats its frozen state (and its energy) from then on.
-            for b in np.flatnonzero(done < n_steps):
-                e = shown_energy(total_energy(x[b:b + 1], v[b:b + 1], self.network.edges, self.network.rest_lengths)[0],
-                                 st.energy_ref[b], np.where)
-                for m in range(done[b] // every, n_steps // every):
-                    self._store(record, m, [b], x, v, np.full(B, e), ph)
+            for m in np.flatnonzero(done < n_steps):
+                e = shown_energy(total_energy(x[m:m + 1], v[m:m + 1], self.network.edges, self.network.rest_lengths,
+                                              k[m:m + 1])[0], st.energy_ref[m], np.where)
+                for s in range(done[m] // every, n_steps // every):
+                    self._store(record, s, [m], x, v, np.full(B, e), ph)

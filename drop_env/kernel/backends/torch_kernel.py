@@ -220,14 +220,15 @@ class TorchKernel(Kernel):
 
     def _accel(self, x, v, ph, a):
         """Accelerations (N, 2, B): forces.accelerations, batch last, with the spring force
-        of :func:`drop_env.physics.forces.spring_force` on (E, B) tensors."""
-        sc = self.scene
+        of :func:`drop_env.physics.forces.spring_force` on (E, B) tensors (the members'
+        damping and stiffness, (B,), those of the call: static tensors of the run)."""
+        sc, R = self.scene, self._run
         d, dd = self._springs(x)
         dv = (None, None)
         if self._law != NONE:
             ends = v.index_select(0, self._ends)
             dv = (ends[:self.network.n_springs] - ends[self.network.n_springs:]).unbind(1)
-        fx, fy = spring_force(self._law, d[:, 0], d[:, 1], *dv, torch.rsqrt(dd), self._inv_rest, self._rest2, sc.b)
+        fx, fy = spring_force(self._law, d[:, 0], d[:, 1], *dv, torch.rsqrt(dd), self._inv_rest, self._rest2, R.b, R.k)
         acc = self._scatter(torch.stack((fx, fy), 1))
         if sc.forcing:
             fx, fy = radial_forcing(x[:, 0], x[:, 1], (a * torch.sin(ph)).to(x.dtype), torch.sqrt)
@@ -239,7 +240,7 @@ class TorchKernel(Kernel):
         dd = self._springs(x)[1]
         lam, u = spring_energy(dd, torch.rsqrt(dd), self._rest, self._inv_rest)
         kin = mass_kinetic_energy(v[:, 0], v[:, 1]).sum(0)
-        return (kin + u.sum(0)).double(), lam
+        return (kin + self._run.k * u.sum(0)).double(), lam
 
     def _min_area(self, x):
         """Smallest twice-signed area of the network's elements (B,), +inf without the
@@ -436,6 +437,7 @@ class TorchKernel(Kernel):
         R.x, R.v = (torch.zeros((n, 2, B), dtype=dt, device=dev) for _ in range(2))
         R.acc0 = torch.zeros((n, 2, B), dtype=dt, device=dev) if self.tableau.fsal else None
         R.ph, R.omega, R.a, R.energy_ref, R.last_energy, R.h = (torch.zeros(B, **f64) for _ in range(6))
+        R.b, R.k = (torch.zeros(B, dtype=dt, device=dev) for _ in range(2))  # damping and stiffness, in the state's type
         R.step, R.fail_step, R.rhs_evals = (torch.zeros(B, **i64) for _ in range(3))
         R.status = torch.zeros(B, dtype=torch.int8, device=dev)
         R.record = {}
@@ -461,12 +463,13 @@ class TorchKernel(Kernel):
             return torch.zeros((T, self.network.n_masses, 2, B), dtype=self.dtype, device=self.device)
         return torch.zeros((T, B), dtype=torch.float64, device=self.device)
 
-    def _upload(self, R, st, a, omega, n_steps):
+    def _upload(self, R, st, a, omega, n_steps, b, stiffness):
         dev, dt = self.device, self.dtype
         batch_last = lambda arr: torch.as_tensor(arr).permute(1, 2, 0).to(dev, dt)  # noqa: E731
         R.x.copy_(batch_last(st.positions))
         R.v.copy_(batch_last(st.velocities))
-        for name, arr in (("ph", st.phase), ("omega", omega), ("a", a), ("energy_ref", st.energy_ref),
+        for name, arr in (("ph", st.phase), ("omega", omega), ("a", a), ("b", b), ("k", stiffness),
+                          ("energy_ref", st.energy_ref),
                           ("h", st.step_size), ("step", st.step), ("fail_step", st.fail_step),
                           ("rhs_evals", st.rhs_evals), ("status", st.status)):
             getattr(R, name).copy_(torch.as_tensor(np.ascontiguousarray(arr)))
@@ -501,7 +504,7 @@ class TorchKernel(Kernel):
             R.acc0.copy_(self._accel(R.x, R.v, R.ph, R.a))
             R.rhs_evals.add_((R.status == OK).long())
 
-    def _advance(self, st, n_steps, a, omega, record):
+    def _advance(self, st, n_steps, a, omega, record, b, stiffness):
         B = st.batch_size
         n_samples = next(iter(record.values())).shape[1] if record else 0
         R = self._prepare(B, n_samples)
@@ -509,7 +512,7 @@ class TorchKernel(Kernel):
             # Capture first: the warm-up runs scribble on the static state.
             for k in {self._block_size, 1}:
                 self._block(("block", k), k)
-        self._upload(R, st, a, omega, n_steps)
+        self._upload(R, st, a, omega, n_steps, b, stiffness)
         self._live = True
         try:
             self._start(R, n_steps)

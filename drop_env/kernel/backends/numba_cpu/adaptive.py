@@ -110,8 +110,8 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
             combination = combine
         Q, phase, step, status, fail_step = batch.q, batch.phase, batch.step, batch.status, batch.fail_step
         energy_ref, rhs_evals, step_size = batch.energy_ref, batch.rhs_evals, batch.step_size
-        n_steps, dt, b, forcing, every, rtol, atol = (call.n_steps, call.dt, call.b, call.forcing, call.every,
-                                                      call.rtol, call.atol)
+        n_steps, dt, forcing, every, rtol, atol = (call.n_steps, call.dt, call.forcing, call.every, call.rtol,
+                                                   call.atol)
         wv, wx, tc, te, exponent = tab.wv, tab.wx, tab.c, tab.err, tab.exponent
         S = tc.shape[0]
         _, N, B = Q.shape
@@ -125,6 +125,7 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
             h, hi, tau, errsum, kept_e, done = w.h, w.hi, w.tau, w.errsum, w.kept_e, w.done
             lands, take, back, landed = w.lands, w.take, w.back, w.landed  # this pass's decisions
             pot, min_lam, min_area = lane.pot, lane.min_lam, lane.min_area
+            damp, stiff = w.damp, w.stiff
             _, N, L = cur.shape
             size = 4 * N * L
             flat_cur = cur.reshape(size)
@@ -137,6 +138,8 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                 ph[l] = kept_ph[l] = phase[b0 + l]
                 amp[l] = drive.amp[b0 + l]
                 omega[l] = drive.omega[b0 + l]
+                damp[l] = drive.damping[b0 + l]
+                stiff[l] = drive.stiffness[b0 + l]
                 alive[l] = status[b0 + l] == OK
                 h[l] = step_size[b0 + l]
                 hi[l] = tau[l] = 0.0
@@ -144,7 +147,7 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
 
             # The start is checked. (S > 0 is true, but not a constant: a flag a compiled
             # force pass takes as data, so one pass serves checked and unchecked stages.)
-            forces(law, S > 0, cur, acc[0], ph, amp, net, b, forcing, lane)
+            forces(law, S > 0, cur, acc[0], ph, amp, net, damp, stiff, forcing, lane)
             kinetic(cur, kin)
             for l in range(L):
                 e0 = kin[l] + pot[l]
@@ -175,7 +178,7 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                     for l in range(L):
                         sph[l] = advanced_phase(ph[l], tc[st] * hi[l], omega[l], np.floor)
                     # The last stage sits at the trial state (FSAL): it checks it.
-                    forces(law, st == S - 1, stages[st], acc[st], sph, amp, net, b, forcing, lane)
+                    forces(law, st == S - 1, stages[st], acc[st], sph, amp, net, damp, stiff, forcing, lane)
                 if single:
                     combination(flat_trial, flat_cur, flat_stages, flat_acc, wv, wx, S, hi[0])
                 else:

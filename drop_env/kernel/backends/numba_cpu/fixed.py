@@ -39,7 +39,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
             combination = combine
         Q, phase, step, status, fail_step = batch.q, batch.phase, batch.step, batch.status, batch.fail_step
         energy_ref, rhs_evals = batch.energy_ref, batch.rhs_evals
-        n_steps, h, b, forcing, every = call.n_steps, call.dt, call.b, call.forcing, call.every
+        n_steps, h, forcing, every = call.n_steps, call.dt, call.forcing, call.every
         wv, wx, tc, fsal = tab.wv, tab.wx, tab.c, tab.fsal
         S = tc.shape[0]
         _, N, B = Q.shape
@@ -51,6 +51,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
             lane, ph, prev_ph, amp, omega, sph, kin, last_e, alive = (w.lane, w.ph, w.prev_ph, w.amp, w.omega,
                                                                       w.sph, w.kin, w.last_e, w.alive)
             pot, min_lam, min_area = lane.pot, lane.min_lam, lane.min_area
+            damp, stiff = w.damp, w.stiff
             _, N, L = cur.shape
             size = 4 * N * L
             # Flat views made once: a reshape per use cost more than the loop it served
@@ -66,6 +67,8 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                 ph[l] = prev_ph[l] = phase[b0 + l]
                 amp[l] = drive.amp[b0 + l]
                 omega[l] = drive.omega[b0 + l]
+                damp[l] = drive.damping[b0 + l]
+                stiff[l] = drive.stiffness[b0 + l]
                 alive[l] = status[b0 + l] == OK
                 n_alive += alive[l]
 
@@ -77,7 +80,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                     # Checked, unless the last stage of the step before checked it. (The
                     # flag is data, not a constant: one compiled force pass serves
                     # checked and unchecked stages.)
-                    forces(law, not reuse, cur, acc[0], ph, amp, net, b, forcing, lane)
+                    forces(law, not reuse, cur, acc[0], ph, amp, net, damp, stiff, forcing, lane)
                 kinetic(cur, kin)
                 for l in range(L):
                     energy = kin[l] + pot[l]
@@ -116,7 +119,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                         sph[l] = advanced_phase(ph[l], tc[st] * h, omega[l], np.floor)
                     # The last stage of an FSAL method sits at the new state: it checks
                     # it for the next step.
-                    forces(law, fsal and st == S - 1, stages[st], acc[st], sph, amp, net, b, forcing, lane)
+                    forces(law, fsal and st == S - 1, stages[st], acc[st], sph, amp, net, damp, stiff, forcing, lane)
 
                 # The new state goes into the buffer of the previous one, then the two swap.
                 combination(flat_prev, flat_cur, flat_stages, flat_acc, wv, wx, S, h)

@@ -23,13 +23,14 @@ def _radial(q, n, l, s):
 
 
 @njit(inline="always", **INNER)
-def _spring(law, q, i, j, l, ir0, r02, b):
-    """Force (fx, fy) of one spring of member l on its first mass i, with d·d and 1/Δ."""
+def _spring(law, q, i, j, l, ir0, r02, b, k):
+    """Force (fx, fy) of one spring of member l (damping b, stiffness k) on its first
+    mass i, with d·d and 1/Δ."""
     dx = q[0, j, l] - q[0, i, l]
     dy = q[1, j, l] - q[1, i, l]
     d2 = dx * dx + dy * dy
     inv_d = 1.0 / math.sqrt(d2)
-    fx, fy = spring_force(law, dx, dy, q[2, j, l] - q[2, i, l], q[3, j, l] - q[3, i, l], inv_d, ir0, r02, b)
+    fx, fy = spring_force(law, dx, dy, q[2, j, l] - q[2, i, l], q[3, j, l] - q[3, i, l], inv_d, ir0, r02, b, k)
     return fx, fy, d2, inv_d
 
 
@@ -46,9 +47,10 @@ def _start(check, L, ph, amp, forcing, lane):
 
 
 @njit(**INNER_NOALIAS)
-def derivative_single(law, check, q, acc, ph, amp, net, b, forcing, lane):
-    """Accelerations acc (2, N, 1) of one member at state q (4, N, 1) and forcing phase
-    ph (1,); with ``check`` also its smallest stretch, potential energy and smallest
+def derivative_single(law, check, q, acc, ph, amp, net, damp, stiff, forcing, lane):
+    """Accelerations acc (2, N, 1) of one member at state q (4, N, 1), forcing phase ph,
+    damping ``damp`` and spring stiffness ``stiff`` (1,); with ``check`` also its
+    smallest stretch, potential energy and smallest
     element area, into ``lane``. The springs vectorise over springs (gathers), their
     forces parked in ``lane.springs`` and added to the masses in a second, serial pass.
     ``check`` is a plain flag here, not a constant: every stage parks each spring's d·d
@@ -72,7 +74,7 @@ def derivative_single(law, check, q, acc, ph, amp, net, b, forcing, lane):
     for e in range(E):
         r0 = rest[e]
         ir0 = irest[e]
-        fx, fy, d2, inv_d = _spring(law, q, ei[e], ej[e], 0, ir0, r0 * r0, b)
+        fx, fy, d2, inv_d = _spring(law, q, ei[e], ej[e], 0, ir0, r0 * r0, damp[0], stiff[0])
         springs[0, e] = fx
         springs[1, e] = fy
         springs[2, e] = d2
@@ -89,6 +91,7 @@ def derivative_single(law, check, q, acc, ph, amp, net, b, forcing, lane):
             lam, u = spring_energy(springs[2, e], springs[3, e], rest[e], irest[e])
             min_lam[0] = min(min_lam[0], lam)
             pot[0] += u
+        pot[0] *= stiff[0]
         for t in range(corners.shape[1]):
             i, j, k = corners[0, t], corners[1, t], corners[2, t]
             min_area[0] = min(min_area[0], twice_signed_area(q[0, i, 0], q[1, i, 0], q[0, j, 0], q[1, j, 0],
@@ -99,18 +102,18 @@ def derivative_single(law, check, q, acc, ph, amp, net, b, forcing, lane):
 
 
 @njit(**INNER_NOALIAS)
-def derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
+def derivative_lanes(law, check, q, acc, ph, amp, net, damp, stiff, forcing, lane):
     """:func:`derivative_single` for a chunk of L members. The check is a constant of
     the function each branch calls: a branch on it in the loops over members cost a
     fifth of the chunk's speed."""
     if check:
-        _derivative_lanes(law, True, q, acc, ph, amp, net, b, forcing, lane)
+        _derivative_lanes(law, True, q, acc, ph, amp, net, damp, stiff, forcing, lane)
     else:
-        _derivative_lanes(law, False, q, acc, ph, amp, net, b, forcing, lane)
+        _derivative_lanes(law, False, q, acc, ph, amp, net, damp, stiff, forcing, lane)
 
 
 @njit(**INNER_NOALIAS)
-def _derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
+def _derivative_lanes(law, check, q, acc, ph, amp, net, damp, stiff, forcing, lane):
     """The force pass of :func:`derivative_lanes`, every per-spring operation a loop over
     the L contiguous members (which vectorises); ``check`` a compile-time constant."""
     ei, ej, rest, irest, fixed, corners = net.ei, net.ej, net.rest, net.irest, net.fixed, net.corners
@@ -133,7 +136,7 @@ def _derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
         ir0 = irest[e]
         r02 = r0 * r0
         for l in range(L):
-            fx, fy, d2, inv_d = _spring(law, q, i, j, l, ir0, r02, b)
+            fx, fy, d2, inv_d = _spring(law, q, i, j, l, ir0, r02, damp[l], stiff[l])
             if check:
                 lam, u = spring_energy(d2, inv_d, r0, ir0)
                 min_lam[l] = min(min_lam[l], lam)
@@ -143,6 +146,8 @@ def _derivative_lanes(law, check, q, acc, ph, amp, net, b, forcing, lane):
             acc[0, j, l] -= fx
             acc[1, j, l] -= fy
     if check:
+        for l in range(L):
+            pot[l] *= stiff[l]
         for t in range(corners.shape[1]):
             i, j, k = corners[0, t], corners[1, t], corners[2, t]
             for l in range(L):

@@ -151,7 +151,7 @@ class NumbaKernel(Kernel):
                 f"{', a partitioned tableau' if partitioned else ''}, "
                 f"{'one member at a time' if single else 'chunks of members'}")
 
-    def _advance(self, st, n_steps, a, omega, record):
+    def _advance(self, st, n_steps, a, omega, record, b, stiffness):
         import numba
 
         sc = self.scene
@@ -170,8 +170,9 @@ class NumbaKernel(Kernel):
         run = entry_point(*self._constants, single)
         args = (Batch(q=Q, phase=st.phase, step=st.step, status=st.status, fail_step=st.fail_step,
                       energy_ref=st.energy_ref, rhs_evals=st.rhs_evals, step_size=st.step_size),
-                Drive(amp=np.ascontiguousarray(a), omega=np.ascontiguousarray(omega)), self._net, self._tab,
-                Call(n_steps=int(n_steps), dt=float(sc.dt), b=float(sc.b), forcing=bool(sc.forcing),
+                Drive(amp=np.ascontiguousarray(a), omega=np.ascontiguousarray(omega), damping=np.ascontiguousarray(b),
+                      stiffness=np.ascontiguousarray(stiffness)), self._net, self._tab,
+                Call(n_steps=int(n_steps), dt=float(sc.dt), forcing=bool(sc.forcing),
                      min_stretch=float(sc.stability.min_stretch), max_growth=float(self.energy_growth_bound),
                      every=int(sc.record_every), chunk=int(chunk), rtol=float(sc.rtol), atol=float(sc.atol)),
                 records)

@@ -17,8 +17,8 @@ from .layout import Lanes, Work
 # The rows of the per-member numbers (L each) of a Work, by name: its Lanes' four, then the
 # drivers'; and the rows of its per-member flags. A new per-member number is a new name
 # here and a field of Lanes or Work; nothing else counts rows.
-(SIN_AMP, MIN_LAM, POT, MIN_AREA, PH, PREV_PH, AMP, OMEGA, SPH, KIN, LAST_E, H, HI, TAU, ERRSUM, KEPT_E,
- PER_MEMBER) = range(17)
+(SIN_AMP, MIN_LAM, POT, MIN_AREA, PH, PREV_PH, AMP, OMEGA, DAMP, STIFF, SPH, KIN, LAST_E, H, HI, TAU, ERRSUM,
+ KEPT_E, PER_MEMBER) = range(19)
 ALIVE, LANDS, TAKE, BACK, LANDED, FLAGS = range(6)
 
 
@@ -53,6 +53,7 @@ def carve(floats, counts, flags, S, N, L, E):
     f = flags[:FLAGS * L].reshape((FLAGS, L))
     lane = Lanes(sin_amp=m[SIN_AMP], min_lam=m[MIN_LAM], pot=m[POT], min_area=m[MIN_AREA], springs=springs)
     return Work(cur=cur, prev=prev, stages=stages, acc=acc, trial=trial, err=err, lane=lane,
-                ph=m[PH], prev_ph=m[PREV_PH], amp=m[AMP], omega=m[OMEGA], sph=m[SPH], kin=m[KIN], last_e=m[LAST_E],
+                ph=m[PH], prev_ph=m[PREV_PH], amp=m[AMP], omega=m[OMEGA], damp=m[DAMP], stiff=m[STIFF], sph=m[SPH],
+                kin=m[KIN], last_e=m[LAST_E],
                 alive=f[ALIVE], h=m[H], hi=m[HI], tau=m[TAU], errsum=m[ERRSUM], kept_e=m[KEPT_E], done=counts[:L],
                 lands=f[LANDS], take=f[TAKE], back=f[BACK], landed=f[LANDED])
