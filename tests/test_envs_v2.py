@@ -264,19 +264,20 @@ def test_mode_phase_parts_of_a_power_swinging_at_the_forcing():
 
 
 def test_a_held_polygon_swings_at_the_forcing_in_the_phase_parts():
-    """A held 4-lobed drop responds at f′/2, so its 4-lobe power swings at f′: the 4-lobe
-    phase parts have length near 1, and they turn with the start's phase."""
+    """A held 4-lobed drop responds at f′/2, so its 4-lobe power swings fully at f′: under
+    its holding constant the 4-lobe phase parts have length near 1, and the same angle
+    from every start (the response is locked to the forcing)."""
     env = gym.make("drop_env/DropPolygon-v2", start="held:4", b_range=None, stiffness_range=None)
+    K = 12
     lengths, angles = [], []
-    for seed in range(4):
+    for seed in range(6):
         env.reset(seed=seed)
         obs = env.step(HOLD[4])[0]
-        K = 12
         i_part, q_part = obs[42 + 3], obs[42 + K + 3]  # lobe count 4
         lengths.append(np.hypot(i_part, q_part))
         angles.append(np.arctan2(i_part, q_part))
-    assert min(lengths) > 0.5, lengths
-    assert max(lengths) < 1.5, lengths
+    assert 0.8 < min(lengths) and max(lengths) < 1.05, lengths
+    assert np.ptp(np.unwrap(angles)) < np.radians(15), angles
 
 
 def test_shape_v2_reward_is_compute_reward_bitwise_with_terminated_and_truncated():
