@@ -1,7 +1,8 @@
 """Training: PPO and RecurrentPPO (stable-baselines3, sb3-contrib) on the drop envs.
 
 - :mod:`~agents.training.train`: the training script (``python train.py``,
-  ``python -m agents.training.train``): one run, checkpointed, validated, evaluated.
+  ``python -m agents.training.train``): one run, checkpointed, validated, evaluated;
+  :mod:`~agents.training.run_args`: its arguments, their checks and the run they resolve to.
 - :mod:`~agents.training.hyperparams`: the hyperparameter blocks of ``hyperparams.yml``.
 - :mod:`~agents.training.ppo`: construction and checkpoints that resume exactly;
   :mod:`~agents.training.callbacks`, :mod:`~agents.training.validation`: what runs during
