@@ -14,6 +14,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 import drop_env  # noqa: F401  (registers the ids)
 from drop_env.envs import REACHABLE_LOBES, REACHABLE_RATIOS, v1
 from drop_env.envs.shape import DropShapeEnv
+from env_checkers import gymnasium_check, her_sac, sb3_check
 from info_checks import assert_same_info, flat
 
 V1 = ["drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1"]
@@ -22,16 +23,12 @@ SHORT_HOLDS = dict(hold_range=(8.0, 20.0))  # 2 to 5 steps: switches within a sh
 
 @pytest.mark.parametrize("env_id", V1)
 def test_gymnasium_check_env(env_id):
-    from gymnasium.utils.env_checker import check_env
-
-    check_env(gym.make(env_id).unwrapped, skip_render_check=False)
+    gymnasium_check(env_id)
 
 
 @pytest.mark.parametrize("env_id", V1)
 def test_sb3_check_env(env_id):
-    from stable_baselines3.common.env_checker import check_env
-
-    check_env(gym.make(env_id).unwrapped, warn=True)
+    sb3_check(env_id)
 
 
 def test_registration_and_the_v1_configuration():
@@ -563,14 +560,7 @@ def test_her_trains_through_gym_make():
     """Through gym.make's wrappers (whose ``compute_reward`` SB3's check_env cannot see:
     it checks ``env.unwrapped``, test_sb3_check_env) SB3's HerReplayBuffer still reaches
     the env's compute_reward, and SAC trains on it."""
-    from stable_baselines3 import SAC, HerReplayBuffer
-
-    env = gym.make("drop_env/DropShape-v1", max_episode_steps=6)
-    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
-                replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future"),
-                learning_starts=12, batch_size=8, seed=0, device="cpu")
-    model.learn(total_timesteps=20)
-    assert model.num_timesteps == 20 and model.replay_buffer.size() == 20
+    model, env = her_sac("drop_env/DropShape-v1")
     achieved, desired = np.eye(6)[[1, 1]], np.eye(6)[[1, 2]]
     infos = [{"reward_control": -0.25}, {}]
     assert model.get_env().env_method("compute_reward", achieved, desired, infos, indices=[0])[0].tolist() \

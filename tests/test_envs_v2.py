@@ -18,6 +18,7 @@ from drop_env.envs import v1, v2
 from drop_env.envs.interval import mode_phase_parts
 from drop_env.envs.shape import DropShapeV2Env
 from drop_env.envs.starts import CACHE_ENV, HeldProtocol, build_pool
+from env_checkers import gymnasium_check, her_sac, sb3_check
 from info_checks import assert_same_info, flat
 
 V2 = ["drop_env/DropPolygon-v2", "drop_env/DropLocking-v2", "drop_env/DropShape-v2"]
@@ -53,27 +54,16 @@ HOLD = {n: action(a, f) for n, a, f in v2.HELD_CONSTANTS}
 
 @pytest.mark.parametrize("env_id", V2)
 def test_gymnasium_check_env(env_id):
-    from gymnasium.utils.env_checker import check_env
-
-    check_env(gym.make(env_id).unwrapped, skip_render_check=False)
+    gymnasium_check(env_id)
 
 
 @pytest.mark.parametrize("env_id", V2)
 def test_sb3_check_env(env_id):
-    from stable_baselines3.common.env_checker import check_env
-
-    check_env(gym.make(env_id).unwrapped, warn=True)
+    sb3_check(env_id)
 
 
 def test_her_trains_through_gym_make():
-    from stable_baselines3 import SAC, HerReplayBuffer
-
-    env = gym.make("drop_env/DropShape-v2", max_episode_steps=6)
-    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
-                replay_buffer_kwargs=dict(n_sampled_goal=2, goal_selection_strategy="future"),
-                learning_starts=12, batch_size=8, seed=0, device="cpu")
-    model.learn(total_timesteps=20)
-    assert model.num_timesteps == 20 and model.replay_buffer.size() == 20
+    model, _ = her_sac("drop_env/DropShape-v2")
     # a relabelled goal, an achieved share vector, scores its overlap: all of it when reached
     shares = np.array([[0.1, 0.2, 0.0, 0.6, 0.05, 0.0]])
     got = model.get_env().env_method("compute_reward", shares, shares, [{}], indices=[0])[0]

@@ -4,7 +4,6 @@ only ``observation`` normalised; agents.training.trained_policy.load_policy acts
 algorithms; the hyperparameter blocks per algorithm."""
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 from pathlib import Path
@@ -119,8 +118,7 @@ def test_resume_without_the_lstm_states_is_not_exact(tmp_path, monkeypatch):
         pickle.dump(tuple(tuple(t * 0 for t in pair) for pair in states), fh)
     # the manifest would (rightly) reject the edited file: record the edit in it, as if written so
     manifest = json.loads((ckpt / ppo.MANIFEST).read_text())
-    edited = (ckpt / ppo.LSTM_FILE).read_bytes()
-    manifest[ppo.LSTM_FILE] = {"bytes": len(edited), "sha256": hashlib.sha256(edited).hexdigest()}
+    manifest[ppo.LSTM_FILE] = ppo.manifest_entry(ckpt / ppo.LSTM_FILE)
     (ckpt / ppo.MANIFEST).write_text(json.dumps(manifest, indent=2))
     assert train.main(["--resume", str(out), "--no-progress"]) == 0
     a, b = _params(straight / "model.zip"), _params(out / "model.zip")

@@ -178,6 +178,11 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def manifest_entry(path: Path) -> dict:
+    """What a checkpoint's manifest records of one of its files: its size and checksum."""
+    return {"bytes": path.stat().st_size, "sha256": _sha256(path)}
+
+
 def _step_of(path: Path) -> int | None:
     tail = path.name.split("-", 1)[1] if "-" in path.name else ""
     return int(tail) if tail.isdigit() else None
@@ -214,7 +219,7 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
         files = {}
         for p in sorted(tmp.iterdir()):
             _fsync(p)
-            files[p.name] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
+            files[p.name] = manifest_entry(p)
         (tmp / MANIFEST).write_text(json.dumps(files, indent=2))
         _fsync(tmp / MANIFEST)
         shutil.rmtree(final, ignore_errors=True)  # not whole (checked above): nothing is lost
