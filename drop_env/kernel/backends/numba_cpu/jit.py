@@ -24,8 +24,8 @@ from ....physics.step_control import (interval_clock, next_step, rms_error, scal
 # depends on how the code around it was inlined, which differs between entry points and
 # between a function compiled in this process and the same one loaded from numba's disk
 # cache; results then differ in the last bits between the batched and the one-member path
-# and between a first run and later ones. Without contraction every path rounds alike, at a
-# few per cent of speed (docs/PERFORMANCE.md).
+# and between a first run and later ones. Without contraction every path rounds alike
+# (its cost in speed: docs/PERFORMANCE.md).
 _COMPILE = dict(nogil=True, error_model="numpy", fastmath=False)
 
 
