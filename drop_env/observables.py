@@ -64,13 +64,11 @@ def polygon_modes(positions, network: Network, layer: int, reference=None) -> Po
     n = network.layers[layer]
     lobes = np.arange(1, n // 2 + 1)
     # e^{-ikθ} as powers of the unit phasor (x - iy)/r: products instead of complex
-    # exponentials, which made this the costliest part of an env step.
+    # exponentials, which made this the costliest part of an env step, and all of them
+    # in one cumulative product (one call, not one per lobe count).
     phasor = (p[..., 0] - 1j * p[..., 1]) / np.where(r > 0, r, 1.0)
-    powers = np.empty((len(lobes),) + phasor.shape, dtype=complex)
-    powers[0] = phasor
-    for k in range(1, len(lobes)):
-        np.multiply(powers[k - 1], phasor, out=powers[k])
-    c = (dev[..., None, :] @ np.moveaxis(powers, 0, -1))[..., 0, :] / n
+    powers = np.cumprod(np.broadcast_to(phasor[..., None], phasor.shape + (len(lobes),)), axis=-1)
+    c = (dev[..., None, :] @ powers)[..., 0, :] / n
     amp = 2.0 * np.abs(c)
     if n % 2 == 0:
         amp[..., -1] *= 0.5  # the Nyquist lobe count n/2 has no conjugate partner

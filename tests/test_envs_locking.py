@@ -8,23 +8,40 @@ from drop_env import Network, NetworkSpec
 from drop_env.envs.config import EnvConfig
 from drop_env.envs.locking_task import LockingTask, _prime_factors
 from drop_env.envs.strobe import StrobeBuffer
+from drop_env.kernel.reading import RingReading
 
 F = 1.3  # forcing frequency of the synthetic signals
 H = 0.01  # time between samples
 
 
+def ring_positions(r: np.ndarray) -> np.ndarray:
+    """Positions (1, T, 9, 2) of a centre mass and a ring of 8 at radii ``r`` (T, 8)."""
+    theta = 2 * np.pi * np.arange(8) / 8
+    pos = np.zeros((1, len(r), 9, 2))
+    pos[0, :, 1:, 0], pos[0, :, 1:, 1] = r * np.cos(theta), r * np.sin(theta)
+    return pos
+
+
 def test_strobes_of_a_linear_signal_are_exact():
-    """x(t) = t is linear, so interpolating across the phase wrap is exact: the k-th
-    strobe is k / f. Fed in chunks, and more strobes than the capacity, oldest dropped."""
-    buf = StrobeBuffer(batch=2, capacity=5, width=1)
-    buf.reset(np.arange(2), np.zeros(2), np.zeros((2, 1)))
-    t = H * np.arange(1, 1001)  # 10 time units: 13 forcing periods
-    phases = np.mod(2 * np.pi * F * t, 2 * np.pi)
-    for chunk in np.array_split(np.arange(1000), 7):
-        buf.push(np.tile(phases[chunk], (2, 1)), np.tile(t[chunk, None], (2, 1, 1)))
+    """r(t) = 1 + t is linear, so interpolating across the phase wrap is exact: the k-th
+    strobe is 1 + k / f. Fed in chunks, each after the last sample of the one before, and
+    more strobes than the buffer's capacity, oldest dropped."""
+    net = Network.from_spec(NetworkSpec(layers=(1, 8)))
+    reading = RingReading(net, 1, np.ones(8), strobes=True)
+    buf = StrobeBuffer(batch=1, capacity=5, width=8)
+    buf.reset(np.arange(1))
+    t = H * np.arange(0, 1001)  # 10 time units: 13 forcing periods
+    pos = ring_positions(np.repeat(1.0 + t[:, None], 8, axis=1))
+    phases = np.mod(2 * np.pi * F * t, 2 * np.pi)[None]
+    for chunk in np.array_split(np.arange(1, 1001), 7):
+        prev = chunk[0] - 1
+        sums = reading.of_samples(pos[:, chunk], phases[:, chunk], pos[:, prev], phases[:, prev])
+        np.testing.assert_allclose(sums["dev_sum"][0], np.sum(t[chunk]), rtol=1e-12)
+        buf.push(sums["strobes"], sums["n_strobes"])
     values, valid = buf.chronological()
-    assert buf.count.tolist() == [13, 13] and valid.all()
-    np.testing.assert_allclose(values[:, :, 0], np.tile(np.arange(9, 14) / F, (2, 1)), rtol=0, atol=1e-12)
+    assert buf.count.tolist() == [13] and valid.all()
+    np.testing.assert_allclose(values[0], np.repeat(1.0 + np.arange(9, 14)[:, None] / F, 8, axis=1), rtol=0,
+                               atol=1e-12)
 
 
 def test_prime_factors():
@@ -36,20 +53,14 @@ def synthetic_run(q: int, target: int, periods: int = 30, steps: int = 40):
     0.05 cos(2π f t / q + 2π i / 8), fed to the locking task in ``steps`` intervals."""
     net = Network.from_spec(NetworkSpec(layers=(1, 8)))
     run = LockingTask(target_ratio=target).bind(net, net.positions, EnvConfig(layers=(1, 8)))
-    t = H * np.arange(1, round(periods / F / H) + 1)
+    t = H * np.arange(0, round(periods / F / H) + 1)
     theta = 2 * np.pi * np.arange(8) / 8
-    r = 1.0 + 0.05 * np.cos(2 * np.pi * F * t[:, None] / q + theta)
-    pos = np.zeros((1, len(t), 9, 2))
-    pos[0, :, 1:, 0], pos[0, :, 1:, 1] = r * np.cos(theta), r * np.sin(theta)
+    pos = ring_positions(1.0 + 0.05 * np.cos(2 * np.pi * F * t[:, None] / q + theta))
     phases = np.mod(2 * np.pi * F * t, 2 * np.pi)[None]
-
-    class Start:  # the state the run starts from: phase 0, radii of t = 0
-        phase = np.zeros(1)
-        positions = np.zeros((1, 9, 2))
-    Start.positions[0, 1:] = (1.0 + 0.05 * np.cos(theta))[:, None] * np.stack([np.cos(theta), np.sin(theta)], -1)
-    run.reset(1, np.array([0]), Start)
-    for idx in np.array_split(np.arange(len(t)), steps):
-        score, info = run.evaluate(pos[:, idx], phases[:, idx], np.array([F * H * len(idx)]))
+    run.reset(1, np.array([0]), None)
+    for idx in np.array_split(np.arange(1, len(t)), steps):
+        sums = run.reading.of_samples(pos[:, idx], phases[:, idx], pos[:, idx[0] - 1], phases[:, idx[0] - 1])
+        score, info = run.evaluate(sums, len(idx), np.array([F * H * len(idx)]))
     return run, score[0], info
 
 
@@ -74,12 +85,9 @@ def test_a_still_ring_is_not_locked():
     """No oscillation: strobes agree trivially, but the response gate gives 0."""
     net = Network.from_spec(NetworkSpec(layers=(1, 8)))
     run = LockingTask(target_ratio=1).bind(net, net.positions, EnvConfig(layers=(1, 8)))
-
-    class Start:
-        phase = np.zeros(1)
-        positions = net.positions[None].copy()
-    run.reset(1, np.array([0]), Start)
+    run.reset(1, np.array([0]), None)
     t = H * np.arange(1, 2001)
     pos = np.broadcast_to(net.positions, (1, len(t), 9, 2))
-    score, info = run.evaluate(pos, np.mod(2 * np.pi * F * t, 2 * np.pi)[None], np.array([F * 20.0]))
+    sums = run.reading.of_samples(pos, np.mod(2 * np.pi * F * t, 2 * np.pi)[None], net.positions[None], np.zeros(1))
+    score, info = run.evaluate(sums, len(t), np.array([F * 20.0]))
     assert info["strobes"][0] == 16 and info["oscillation"][0] == 0.0 and score[0] == 0.0

@@ -15,7 +15,8 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import drop_env  # noqa: F401  (registers the ids)
 from drop_env.envs import v1, v2
-from drop_env.envs.interval import mode_phase_parts
+from drop_env.envs.interval import phase_parts
+from drop_env.kernel.reading import power_sums
 from drop_env.envs.shape import DropShapeV2Env
 from drop_env.envs.starts import CACHE_ENV, HeldProtocol, build_pool
 from env_checkers import gymnasium_check, her_sac, sb3_check
@@ -238,19 +239,23 @@ def test_mode_phase_parts_of_a_power_swinging_at_the_forcing():
     (−sin δ, cos δ) P0/2 / (P0/2 + floor²) exactly; a constant power gives zeros, and
     so does an interval too short for the phase to turn half a cycle."""
     T, floor = 75, 0.01
+
+    def parts_of(power, phases):
+        return phase_parts(power_sums(power, phases), T, floor)
+
     phi = np.linspace(0, 3 * 2 * np.pi, T, endpoint=False)[None] % (2 * np.pi)
     deltas = np.array([0.0, 0.7, 2.0, -2.5])
     p0 = np.array([0.2, 0.05, 1e-3, 0.4])
     power = (p0 * (1 + np.cos(phi[0][:, None] + deltas)) / 2)[None]  # (1, T, K)
-    parts = mode_phase_parts(power, phi, floor)
+    parts = parts_of(power, phi)
     scale = (p0 / 2) / (p0 / 2 + floor**2)
     np.testing.assert_allclose(parts[0, 0], -np.sin(deltas) * scale, atol=1e-12)
     np.testing.assert_allclose(parts[0, 1], np.cos(deltas) * scale, atol=1e-12)
-    assert np.abs(mode_phase_parts(np.full((1, T, 2), 0.3), phi, floor)).max() < 1e-12
+    assert np.abs(parts_of(np.full((1, T, 2), 0.3), phi)).max() < 1e-12
     short = np.linspace(0, 0.4 * 2 * np.pi, T)[None]  # 0.4 of a cycle
-    assert not mode_phase_parts(power, short, floor).any()
+    assert not parts_of(power, short).any()
     frozen = np.full((1, T), 1.0)  # a phase that does not move gives zeros, not NaN
-    assert not mode_phase_parts(power, frozen, floor).any()
+    assert not parts_of(power, frozen).any()
 
 
 def test_a_held_polygon_swings_at_the_forcing_in_the_phase_parts():
@@ -479,3 +484,36 @@ def test_v2_dynamics_agree_across_backends_member_by_member(env_id, kw):
         for (o1, r1), (o2, r2) in zip(runs["numpy"], runs[backend]):
             np.testing.assert_allclose(o2, o1, rtol=1e-6, atol=1e-7)  # float32 observations
             np.testing.assert_allclose(r2, r1, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("env_id", ["drop_env/DropPolygon-v0", "drop_env/DropLocking-v1", "drop_env/DropShape-v1",
+                                    "drop_env/DropPolygon-v2", "drop_env/DropLocking-v2", "drop_env/DropShape-v2"])
+def test_info_names_are_the_keys_of_the_info_and_info_keys_keeps_those_asked(env_id):
+    """``core.info_names`` is the step info's keys exactly; with ``info_keys`` the info
+    holds those keys only, with the same values, and the rest of the step is unchanged."""
+    actions = np.random.default_rng(2).uniform(-1, 1, (3, 2, 2)).astype(np.float32)
+
+    def run(**kw):
+        venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", **kw)
+        venv.reset(seed=4)
+        return venv, [venv.step(u) for u in actions]
+
+    full_env, full = run()
+    names = full_env.core.info_names
+    assert {k for k in full[0][4] if not k.startswith("_")} == set(names)
+    keep = (names[0], "reward_control")
+    _, lean = run(info_keys=keep)
+    for (o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2) in zip(full, lean):
+        assert {k for k in i2 if not k.startswith("_")} == set(keep)
+        for k in keep:
+            np.testing.assert_array_equal(i2[k], i1[k])
+        np.testing.assert_array_equal(r2, r1)
+        assert flat(o2) == flat(o1) and np.array_equal(t2, t1) and np.array_equal(u2, u1)
+
+
+def test_unknown_info_keys_are_refused():
+    with pytest.raises(ValueError, match=r"^info_keys=\('reward_task', 'shares'\) names \['shares'\], not keys of this "
+                                         r"env's info; choose from \('polygon_share', "):
+        gym.make("drop_env/DropPolygon-v1", info_keys=("reward_task", "shares"))
+    with pytest.raises(ValueError, match=r"^info_keys=\(1,\) must be None or a sequence of info key names"):
+        gym.make("drop_env/DropPolygon-v1", info_keys=(1,))

@@ -52,7 +52,9 @@ def test_window_share_is_the_polygon_reward_over_the_window():
     for b in range(2):
         task = PolygonTask(target_lobes=int(out["dominant"][b]), deform_floor=SHORT.deform_floor)
         run = task.bind(k.network, np.array(k.start_positions))
-        score, info = run.evaluate(samples[b:b + 1], None, None)
+        T = samples.shape[1]
+        sums = run.reading.of_samples(samples[b:b + 1], np.zeros((1, T)), st.positions[b:b + 1], np.zeros(1))
+        score, info = run.evaluate(sums, T, None)
         assert score[0] == pytest.approx(out["share"][b], rel=1e-12)
         np.testing.assert_allclose(info["lobe_shares"][0], out["lobe_shares"][b], rtol=1e-12)
 

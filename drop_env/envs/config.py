@@ -82,6 +82,11 @@ class EnvConfig:
         impulse_rate, impulse_size: radial impulses per time unit (0: none) and the range
             (lo, hi) of their size, the rms velocity change of the free masses.
         render_size: (width, height) of rendered frames in pixels.
+        info_keys: None (every key of the step's info) or the names of the keys to keep
+            (``core.info_names`` lists them all): a learner that reads few of them steps
+            faster, since every vector step then builds fewer arrays and SB3 fewer per-env
+            dicts. A goal-conditioned id's ``compute_reward`` repeats the reward only from
+            an info with ``reward_control`` and ``reward_instability``.
     """
 
     rule: str = "triangulated"
@@ -115,6 +120,7 @@ class EnvConfig:
     impulse_rate: float = 0.0
     impulse_size: tuple[float, float] = (0.0, 0.0)
     render_size: tuple[int, int] = (400, 400)
+    info_keys: tuple[str, ...] | None = None
 
     def __post_init__(self):
         def put(name, value):
@@ -184,6 +190,16 @@ class EnvConfig:
             raise ValueError(f"render_size={self.render_size!r} must be (width, height), e.g. (400, 400)") from None
         put("render_size", (integer("render_size[0]", w, low=1, hint="pixels, e.g. (400, 400)"),
                             integer("render_size[1]", h, low=1, hint="pixels, e.g. (400, 400)")))
+        if self.info_keys is not None:
+            keys = (self.info_keys,) if isinstance(self.info_keys, str) else self.info_keys
+            try:
+                keys = tuple(keys)
+            except TypeError:
+                keys = (None,)
+            if not all(isinstance(k, str) for k in keys):
+                raise ValueError(f"info_keys={self.info_keys!r} must be None or a sequence of info key names, "
+                                 "e.g. ('reward_task', 'is_success')")
+            put("info_keys", tuple(dict.fromkeys(keys)))
 
     @property
     def held_shapes(self) -> tuple[int, ...]:
@@ -201,13 +217,13 @@ class EnvConfig:
 
     @cached_property
     def scene(self) -> Scene:
-        """The scene of one control interval: positions and phase, every ``sample_every``
-        (built once: the config is frozen)."""
+        """The scene of one control interval, sampled every ``sample_every`` substeps by
+        the task's ring reading (nothing recorded; built once: the config is frozen)."""
         return Scene(network=NetworkSpec(rule=self.rule, layers=tuple(self.layers), edges=self.edges),
                      damping=self.damping, b=self.b, forcing=True,
                      integrator=self.integrator, dt=self.dt, adaptive=self.adaptive, rtol=self.rtol,
                      atol=self.atol, start=self.scene_start,
-                     record=("positions", "phase"), record_every=self.sample_every,
+                     record_every=self.sample_every,
                      stability=self.stability)
 
     @property

@@ -42,6 +42,11 @@ class DropCore:
         eq_r = radii(self.equilibrium)
         self._ring_layers = list(range(1, len(net.layers)))
         self._mode_layers = self._ring_layers[-2:]  # the outer (up to two) rings' shapes
+        # the rings are contiguous from the first ring's first mass on: one reduceat sums them all
+        first = net.layer_slices[1].start
+        self._ring_starts = np.array([net.layer_slices[L].start - first for L in self._ring_layers])
+        self._ring_sizes = np.array([net.layers[L] for L in self._ring_layers], dtype=float)
+        self._first_ring_mass = first
         self._eq_layer_radius = net.layer_radii(self.equilibrium)[1:]
         self._mode_refs = [eq_r[net.layer_slices[L]] for L in self._mode_layers]
         self._free = ~net.fixed
@@ -60,6 +65,12 @@ class DropCore:
         self.start_lobes = np.zeros(batch, np.int64)  # the held shape each member started from (0: none)
         self._pool: HeldPool | None = None
         self.dynamics = Dynamics(config, batch, net)
+        self.info_names = (self.task.score_name, "reward_task", "reward_control", "reward_instability", "a", "f",
+                           "time", "instability") + self.task.info_names + self.dynamics.info_names
+        missing = [k for k in config.info_keys or () if k not in self.info_names]
+        if missing:
+            raise ValueError(f"info_keys={config.info_keys} names {missing}, not keys of this env's info; choose from "
+                             f"{self.info_names}")
         self.task.reset(batch, np.arange(batch), self.state, self.rngs)
         self.dynamics.reset(np.arange(batch), self.rngs, self.state)
 
@@ -96,12 +107,11 @@ class DropCore:
             parts = [pos.reshape(len(pos), -1), vel.reshape(len(vel), -1)] + tail
         else:
             net = self.network
-            r = radii(pos)
-            safe_r = np.where(r > 0, r, 1.0)
-            r_dot = np.where(r > 0, np.sum(pos * vel, axis=-1) / safe_r, 0.0)
-            rings = [net.layer_slices[L] for L in self._ring_layers]
-            mean_r = np.stack([r[:, s].mean(axis=-1) for s in rings], axis=-1) - self._eq_layer_radius
-            mean_r_dot = np.stack([r_dot[:, s].mean(axis=-1) for s in rings], axis=-1)
+            ring_pos, ring_vel = pos[:, self._first_ring_mass:], vel[:, self._first_ring_mass:]
+            r = radii(ring_pos)
+            r_dot = np.where(r > 0, np.sum(ring_pos * ring_vel, axis=-1) / np.where(r > 0, r, 1.0), 0.0)
+            mean_r = np.add.reduceat(r, self._ring_starts, axis=1) / self._ring_sizes - self._eq_layer_radius
+            mean_r_dot = np.add.reduceat(r_dot, self._ring_starts, axis=1) / self._ring_sizes
             modes = [polygon_modes(pos, net, L, reference=ref).amplitude
                      for L, ref in zip(self._mode_layers, self._mode_refs)]
             parts = [mean_r, mean_r_dot] + modes + tail
@@ -190,19 +200,19 @@ class DropCore:
         was_alive = self.state.alive
         dyn = self.dynamics
         kicked = dyn.kick(self.state, self.elapsed + 1) if dyn.kicks else np.zeros(0, np.int64)
-        roll = self.kernel.advance(self.state, self.config.n_substeps, a, f, **dyn.advance_kwargs())
+        n_sub = self.config.n_substeps
+        roll = self.kernel.advance(self.state, n_sub, a, f, reading=self.task.reading, **dyn.advance_kwargs())
         self.state, self.a, self.f = roll.state, a, f
         self.elapsed += 1
-        periods = f * self.config.n_substeps * self.config.dt
-        score, info = self.task.evaluate(roll.record["positions"], roll.record["phase"], periods,
-                                         self.state.alive)
-        blew_up = was_alive & ~self.state.alive
-        score = np.where(self.state.alive, score, 0.0)
+        alive = self.state.alive
+        score, info = self.task.evaluate(roll.reading, n_sub // self.config.sample_every, f * n_sub * self.config.dt,
+                                         alive)
+        blew_up = was_alive & ~alive
+        score = np.where(alive, score, 0.0)
         a_max = self.config.a_range[1]
         control = self.config.control_cost * (a / a_max) ** 2 if a_max > 0 else np.zeros_like(a)
         penalty = np.where(blew_up, self.config.instability_penalty, 0.0)
         reward = score - control - penalty
-        alive = self.state.alive
         instability = np.full(self.batch, "", dtype=object)
         if not alive.all():  # the reasons are strings: build them only when needed
             instability[~alive] = [r for r, ok in zip(self.state.reasons(), alive) if not ok]
@@ -219,6 +229,8 @@ class DropCore:
             "instability": instability,
             **dyn.info(),
         })
+        if self.config.info_keys is not None:
+            info = {k: info[k] for k in self.config.info_keys}
         return self.observe(), reward, ~alive, info
 
     def frame(self, i: int = 0) -> np.ndarray:

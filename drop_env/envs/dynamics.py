@@ -84,15 +84,15 @@ class Dynamics:
             out["stiffness"] = self.stiffness
         return out
 
+    @property
+    def info_names(self) -> tuple[str, ...]:
+        """The keys of :meth:`info`: what is drawn per episode or step."""
+        return (("b",) if self.b_range is not None else ()) + (
+            ("stiffness",) if self.stiffness_range is not None else ()) + (("impulse",) if self.kicks else ())
+
     def info(self) -> dict:
-        out = {}
-        if self.b_range is not None:
-            out["b"] = self.b.copy()
-        if self.stiffness_range is not None:
-            out["stiffness"] = self.stiffness.copy()
-        if self.kicks:
-            out["impulse"] = self.kicked.copy()
-        return out
+        attribute = {"b": "b", "stiffness": "stiffness", "impulse": "kicked"}
+        return {name: getattr(self, attribute[name]).copy() for name in self.info_names}
 
     def _gap(self, rng) -> int:
         return int(rng.geometric(self.p_kick))

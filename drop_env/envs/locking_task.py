@@ -28,7 +28,8 @@ from ..observables import radii
 from ..network.network import Network
 from ..checks import integer, real
 from .checks import ring_index, success_threshold
-from .interval import polygon_interval
+from ..kernel.reading import RingReading
+from .interval import phase_parts
 from .polygon_task import observes_interval, success
 from .strobe import StrobeBuffer
 
@@ -100,7 +101,9 @@ class LockingTask:
 
 
 class _LockingRun:
-    """The task bound to a network: the strobe buffers of B members and their scores.
+    """The task bound to a network: the strobe buffers of B members and their scores,
+    from the kernel's ring ``reading`` of each interval (:mod:`drop_env.kernel.reading`:
+    the interval's strobes and the sums of the ring's radial deviations).
 
     With ``interval`` (``obs_mode="interval"``) it keeps what the last interval measured
     for the observation: the lock score of every ratio it knows (``ratios``), then the
@@ -109,10 +112,11 @@ class _LockingRun:
 
     score_name = "lock_score"
 
-    def __init__(self, task: LockingTask, ring: slice, network: Network | None = None, ring_number: int = -1,
-                 reference: np.ndarray | None = None, interval: bool = False):
+    def __init__(self, task: LockingTask, ring: slice, network: Network, ring_number: int, reference: np.ndarray,
+                 interval: bool = False):
         self.task, self.ring = task, ring
-        self.network, self.ring_number, self.reference = network, ring_number, reference
+        self.reference = reference
+        self.reading = RingReading(network, ring_number, reference, strobes=True)
         self.observes_interval = interval
         self.buffer: StrobeBuffer | None = None
         self.s2 = self.n_eval = None
@@ -122,21 +126,17 @@ class _LockingRun:
             self.ratios = tuple(sorted(self.ratios + (task.target_ratio,)))
 
     @property
+    def info_names(self) -> tuple[str, ...]:
+        """The keys of the info :meth:`evaluate` returns."""
+        return ("measured_ratio", "lock_scores", "oscillation", "strobes") + (
+            ("is_success",) if self.task.success_threshold is not None else ())
+
+    @property
     def interval_size(self) -> int:
         return len(self.ratios) + 2 * ((self.ring.stop - self.ring.start) // 2)
 
     def interval_features(self, index) -> np.ndarray:
         return self.measured[index]
-
-    def measure(self, samples: np.ndarray, phases: np.ndarray) -> dict:
-        """What the locking reading takes from the interval's records: the ring's radii
-        ``x`` (B, T, n) and, when the observation shows them, the phase parts of its lobe
-        powers (:func:`.interval.polygon_interval`)."""
-        out = {"x": radii(samples[:, :, self.ring])}
-        if self.observes_interval:
-            out["phase_parts"] = polygon_interval(samples, phases, self.network, self.ring_number, self.reference,
-                                                  self.task.response_floor, True)["phase_parts"]
-        return out
 
     def reset(self, batch: int, index: np.ndarray, state, rngs=None) -> None:
         width = self.ring.stop - self.ring.start
@@ -148,20 +148,24 @@ class _LockingRun:
         self.s2[index], self.n_eval[index] = 0.0, 0
         if self.observes_interval:
             self.measured[index] = 0.0
-        self.buffer.reset(index, state.phase[index], radii(state.positions[index, self.ring]))
+        self.buffer.reset(index)
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
+    def evaluate(self, sums: dict, n_samples: int, periods: np.ndarray,
                  alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
-        """Score the interval's samples (B, T, N, 2) and phases (B, T); ``periods`` (B,)
-        is how many forcing periods the interval lasted (f′ times its length)."""
+        """Score the interval from its ring reading ``sums`` over ``n_samples`` samples;
+        ``periods`` (B,) is how many forcing periods the interval lasted (f′ times its
+        length)."""
         t = self.task
-        reading = self.measure(samples, phases)
-        x = reading["x"]  # (B, T, n)
-        self.buffer.push(phases, x)
+        self.buffer.push(sums["strobes"], sums["n_strobes"])
         X, valid = self.buffer.chronological()
         n_strobes = valid.sum(axis=1)
         centre = np.sum(X * valid[..., None], axis=1) / np.maximum(n_strobes, 1)[:, None]
-        s2_now = np.where(n_strobes > 0, np.mean((x - centre[:, None]) ** 2, axis=(1, 2)), 0.0)
+        # mean_t mean_i (x_i(t) − x̄_i)² from the sums of the deviations d = x − x_ref:
+        # x − x̄ = d − u with u = x̄ − x_ref
+        u = centre - self.reference
+        T = n_samples
+        spread = np.mean(sums["dev_sq"] / T - 2.0 * u * sums["dev_sum"] / T + u * u, axis=1)
+        s2_now = np.where(n_strobes > 0, spread, 0.0)
         # a running mean at first, then an exponential one over ~K forcing periods of intervals
         self.n_eval += 1
         horizon = np.maximum(1.0, t.lock_periods / np.maximum(periods, 1e-12))
@@ -188,7 +192,8 @@ class _LockingRun:
         if t.success_threshold is not None:
             info["is_success"] = success(score, t.success_threshold, alive)
         if self.observes_interval:
-            kept = np.concatenate([scores, reading["phase_parts"].reshape(len(scores), -1)], axis=1)
+            parts = phase_parts(sums, n_samples, t.response_floor)
+            kept = np.concatenate([scores, parts.reshape(len(scores), -1)], axis=1)
             self.measured = kept if alive is None else np.where(alive[:, None], kept, 0.0)
         return score, info
 

@@ -9,7 +9,8 @@ from ..observables import radii
 from ..network.network import Network
 from ..checks import integer, real
 from .checks import ring_index, success_threshold
-from .interval import polygon_interval
+from ..kernel.reading import RingReading
+from .interval import polygon_reading
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,8 @@ def success(score: np.ndarray, threshold: float, alive: np.ndarray | None) -> np
 
 
 class _PolygonRun:
-    """The task bound to a network: evaluates a control interval for all B members.
+    """The task bound to a network: evaluates a control interval for all B members from
+    the kernel's ring ``reading`` of it (:mod:`drop_env.kernel.reading`).
 
     With ``interval`` (``obs_mode="interval"``) it keeps what the last interval measured
     for the observation: every lobe count's share, then the in-phase and the quadrature
@@ -83,9 +85,16 @@ class _PolygonRun:
     def __init__(self, task: PolygonTask, network: Network, ring: int, reference: np.ndarray,
                  interval: bool = False):
         self.task, self.network, self.ring, self.reference = task, network, ring, reference
+        self.reading = RingReading(network, ring, reference)
         self.observes_interval = interval
         self.n_lobes = network.layers[ring] // 2
         self.measured = None
+
+    @property
+    def info_names(self) -> tuple[str, ...]:
+        """The keys of the info :meth:`evaluate` returns."""
+        return ("dominant_lobes", "lobe_shares", "deformation") + (
+            ("is_success",) if self.task.success_threshold is not None else ())
 
     @property
     def interval_size(self) -> int:
@@ -101,11 +110,10 @@ class _PolygonRun:
                 self.measured = np.zeros((batch, self.interval_size))
             self.measured[index] = 0.0
 
-    def measure(self, samples: np.ndarray, phases: np.ndarray) -> dict:
-        """The interval's polygon reading (:func:`.interval.polygon_interval`), with the
+    def measure(self, sums: dict, n_samples: int) -> dict:
+        """The interval's polygon reading (:func:`.interval.polygon_reading`), with the
         phase parts when the observation shows them."""
-        return polygon_interval(samples, phases, self.network, self.ring, self.reference, self.task.deform_floor,
-                                self.observes_interval)
+        return polygon_reading(sums, n_samples, self.task.deform_floor, self.observes_interval)
 
     def keep(self, reading: dict, alive: np.ndarray | None) -> None:
         """Keep the reading the observation shows (a stopped member's is zero)."""
@@ -114,18 +122,18 @@ class _PolygonRun:
             kept = np.concatenate([reading["shares"], reading["phase_parts"].reshape(B, -1)], axis=1)
             self.measured = kept if alive is None else np.where(alive[:, None], kept, 0.0)
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
+    def evaluate(self, sums: dict, n_samples: int, periods: np.ndarray,
                  alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
-        """Share of lobe n in the deformation power of the T samples (B, T, N, 2) of the
-        last interval: Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
-        reading = self.measure(samples, phases)
+        """Share of lobe n in the deformation power of the interval's T = ``n_samples``
+        samples, from the kernel's ring reading ``sums`` of them:
+        Σ_t A_n² / (Σ_t Σ_k A_k² + T·deform_floor²)."""
+        reading = self.measure(sums, n_samples)
         self.keep(reading, alive)
         power, shares = reading["power"], reading["shares"]
-        T = samples.shape[1]
         info = {
             "dominant_lobes": np.argmax(power, axis=-1) + 1,
             "lobe_shares": shares,
-            "deformation": np.sqrt(power.sum(axis=-1) / T),
+            "deformation": np.sqrt(power.sum(axis=-1) / n_samples),
         }
         score = shares[:, self.task.target_lobes - 1]
         if self.task.success_threshold is not None:

@@ -172,17 +172,28 @@ class _ShapeRun:
         self.achieved[index] = 0.0
         self.polygon.reset(batch, index, state, rngs)
 
-    def evaluate(self, samples: np.ndarray, phases: np.ndarray, periods: np.ndarray,
+    @property
+    def reading(self):
+        return self.polygon.reading
+
+    @property
+    def info_names(self) -> tuple[str, ...]:
+        """The keys of the info :meth:`evaluate` returns."""
+        return self.polygon.info_names + ("desired_lobes", "target_switched", "target_share", "is_success")
+
+    def evaluate(self, sums: dict, n_samples: int, periods: np.ndarray,
                  alive: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
-        """Score the interval against each member's current target, then advance the
-        schedule: a target whose hold ran out switches for the next step."""
-        _, info = self.polygon.evaluate(samples, phases, periods, alive)
-        live = np.ones(len(samples), bool) if alive is None else alive
+        """Score the interval (its ring reading ``sums`` over ``n_samples`` samples)
+        against each member's current target, then advance the schedule: a target whose
+        hold ran out switches for the next step."""
+        _, info = self.polygon.evaluate(sums, n_samples, periods, alive)
+        B = len(info["lobe_shares"])
+        live = np.ones(B, bool) if alive is None else alive
         shares = info["lobe_shares"][:, self.goals - 1].astype(np.float32)
         self.achieved = np.where(live[:, None], shares, np.float32(0.0)).astype(np.float32)
         # the reward is read from the float32 achieved goal, so compute_reward repeats it exactly
         column = np.argmax(self.goals[None, :] == self.target[:, None], axis=1)
-        score = self.achieved[np.arange(len(samples)), column].astype(np.float64)
+        score = self.achieved[np.arange(B), column].astype(np.float64)
         info.update({
             "desired_lobes": self.target.copy(),
             "target_switched": self.switched.copy(),

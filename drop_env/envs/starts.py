@@ -38,13 +38,13 @@ from ..kernel import build_kernel
 from ..observables import radii
 from ..physics.stability import OK
 from ..checks import integer, real
-from .interval import polygon_interval
+from ..kernel.reading import RingReading
+from .interval import polygon_reading
 
 RELAXED, RANDOM, HELD = "relaxed", "random", "held:"
 PLAIN = ("relaxed", "lattice")  # the scene's starts: the network at rest
 CACHE_ENV = "DROP_ENV_CACHE"
 DEFORM_FLOOR = 0.01  # the polygon reward's floor: the window's share is the reward's
-WINDOW_SEGMENT = 100  # window samples per kernel call
 # Part of every pool's cache key: raise it when pool_run changes what it computes, so that
 # no pool of the old algorithm is read back.
 POOL_VERSION = 1
@@ -194,7 +194,7 @@ def pool_run(scene, constants, protocol: HeldProtocol, perturbation: float, back
     f = np.repeat([f for _, _, f in constants], protocol.seeds)
     run_lobes = np.repeat(lobes, protocol.seeds)
     free_run = build_kernel(replace(scene, record=()), backend=backend)
-    window_run = build_kernel(replace(scene, record=("positions",), record_every=steps["sample"]), backend=backend)
+    window_run = build_kernel(replace(scene, record=(), record_every=steps["sample"]), backend=backend)
     snap_run = build_kernel(replace(scene, record=("positions", "velocities", "phase"),
                                     record_every=steps["spacing"]), backend=backend)
     net = free_run.network
@@ -211,15 +211,11 @@ def pool_run(scene, constants, protocol: HeldProtocol, perturbation: float, back
     phase = np.tile(2 * np.pi * np.arange(protocol.seeds) / protocol.seeds, len(constants))
     state = free_run.initial_state(len(a), positions=pos, phase=phase)
     state = free_run.advance(state, steps["settle"], a, f).state
-    # the window in segments of at most WINDOW_SEGMENT samples, which bounds the records' memory
-    power, left = 0.0, steps["window"]
-    while left > 0:
-        n = min(left, WINDOW_SEGMENT * steps["sample"])
-        roll = window_run.advance(state, n, a, f)
-        state, left = roll.state, left - n
-        power = power + polygon_interval(roll.record["positions"], None, net, ring, reference, DEFORM_FLOOR)["power"]
+    # the window's lobe powers, summed by the kernel as it samples them
+    roll = window_run.advance(state, steps["window"], a, f, reading=RingReading(net, ring, reference))
+    state = roll.state
     T = steps["window"] // steps["sample"]
-    share = power[np.arange(len(a)), run_lobes - 1] / (power.sum(axis=-1) + T * DEFORM_FLOOR**2)
+    share = polygon_reading(roll.reading, T, DEFORM_FLOOR)["shares"][np.arange(len(a)), run_lobes - 1]
     snaps = snap_run.advance(state, steps["spacing"] * protocol.snapshots, a, f)
     ok = snaps.state.status == OK
     share = np.where(ok, share, np.nan)

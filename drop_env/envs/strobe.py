@@ -1,9 +1,10 @@
 """A ring buffer of stroboscopic samples, one per forcing period, for B members at once.
 
 A stroboscopic sample is the state of a signal x (a vector per member) at the instants
-the forcing phase φ passes 0 (mod 2π), where the force a′ sin φ crosses zero rising. It
-is interpolated linearly between the two recorded samples around the phase wrap, so its
-timing error is second order in the sample spacing.
+the forcing phase φ passes 0 (mod 2π), where the force a′ sin φ crosses zero rising. The
+kernel's ring reading makes them (:mod:`drop_env.kernel.reading`: interpolated linearly
+between the two samples around the phase wrap, so the timing error is second order in
+the sample spacing); the buffer keeps the last ``capacity`` of them.
 """
 from __future__ import annotations
 
@@ -17,32 +18,18 @@ class StrobeBuffer:
         self.capacity = capacity
         self.values = np.zeros((batch, capacity, width))
         self.count = np.zeros(batch, np.int64)  # strobes written since the member's reset
-        self.last_phase = np.zeros(batch)
-        self.last_x = np.zeros((batch, width))
 
-    def reset(self, index: np.ndarray, phase: np.ndarray, x: np.ndarray) -> None:
-        """Empty the buffers of members ``index``, whose run starts at ``phase``, ``x``."""
+    def reset(self, index: np.ndarray) -> None:
+        """Empty the buffers of members ``index``."""
         self.count[index] = 0
         self.values[index] = 0.0
-        self.last_phase[index] = phase
-        self.last_x[index] = x
 
-    def push(self, phases: np.ndarray, xs: np.ndarray) -> None:
-        """Add the strobes found in T new samples: phases (B, T), xs (B, T, width)."""
-        ph = np.concatenate([self.last_phase[:, None], phases], axis=1)
-        x = np.concatenate([self.last_x[:, None], xs], axis=1)
-        wrap = ph[:, 1:] < ph[:, :-1]  # φ kept in [0, 2π): it drops where it passes 2π
-        b, t = np.nonzero(wrap)  # row-major: grouped by member, in time order
+    def push(self, strobes: np.ndarray, n_new: np.ndarray) -> None:
+        """Add the first ``n_new[b]`` of ``strobes`` (B, S, width), oldest first, to member b's buffer."""
+        b, rank = np.nonzero(np.arange(strobes.shape[1])[None, :] < n_new[:, None])  # grouped by member, in order
         if len(b):
-            p0, p1 = ph[b, t], ph[b, t + 1]
-            w = (2 * np.pi - p0) / (p1 + 2 * np.pi - p0)
-            strobes = x[b, t] + w[:, None] * (x[b, t + 1] - x[b, t])
-            new = np.bincount(b, minlength=len(self.count))
-            rank = np.arange(len(b)) - (np.cumsum(new) - new)[b]
-            self.values[b, (self.count[b] + rank) % self.capacity] = strobes
-            self.count += new
-        self.last_phase = phases[:, -1].copy()
-        self.last_x = xs[:, -1].copy()
+            self.values[b, (self.count[b] + rank) % self.capacity] = strobes[b, rank]
+            self.count += n_new
 
     def chronological(self) -> tuple[np.ndarray, np.ndarray]:
         """The buffer oldest first, (B, capacity, width), and which entries hold a strobe."""

@@ -17,6 +17,7 @@ from ..physics.energy import total_energy
 from ..physics.phase import wrap_phase
 from ..physics.state import Rollout, State
 from ..physics.tableaus import get_tableau
+from .reading import RingReading
 from .relax import relaxed_positions
 
 
@@ -42,6 +43,9 @@ class Kernel:
     """Advances B independent networks of one scene, each with its own a′ and f′."""
 
     backend = "abstract"
+    # Whether the backend accumulates a RingReading as it stores samples (else the front
+    # records the ring's samples and reduces them with the numpy reference).
+    reads_rings = False
 
     def __init__(self, scene: Scene):
         if not isinstance(scene, Scene):
@@ -124,15 +128,18 @@ class Kernel:
                              "a positive factor, e.g. 1.0")
         return k
 
-    def advance(self, state: State, n_steps: int, a, f, b=None, stiffness=None) -> Rollout:
+    def advance(self, state: State, n_steps: int, a, f, b=None, stiffness=None,
+                reading: RingReading | None = None) -> Rollout:
         """Advance every running member by ``n_steps`` substeps with forcing amplitude
         ``a`` (a′) and frequency ``f`` (f′, cycles per unit time), each a number or (B,).
         The forcing phase is integrated, so a change of f′ between calls never makes
         the force jump. ``b`` (damping b′, >= 0) and ``stiffness`` (k > 0, every
         spring's force and energy times k) are per member too, numbers or (B,); None:
         the scene's b′ and k = 1 (give the state the energy reference of its stiffness:
-        ``initial_state(stiffness=...)``). Returns a new State and the records the scene
-        asked for."""
+        ``initial_state(stiffness=...)``). With a ``reading``
+        (:class:`drop_env.kernel.reading.RingReading`), its sums over the call's samples,
+        one every ``record_every`` substeps, come back in the Rollout's ``reading``.
+        Returns a new State and the records the scene asked for."""
         if not isinstance(state, State):
             raise ValueError(f"state must be a State from initial_state(), not {type(state).__name__}")
         n = self.network.n_masses
@@ -144,8 +151,13 @@ class Kernel:
         if not isinstance(n_steps, numbers.Integral) or n_steps < 0:
             raise ValueError(f"n_steps={n_steps!r} must be an integer >= 0")
         every = self.scene.record_every
-        if self.scene.record and n_steps % every:
+        if (self.scene.record or reading is not None) and n_steps % every:
             raise ValueError(f"n_steps={n_steps} is not a multiple of record_every={every}; make it one")
+        if reading is not None and not isinstance(reading, RingReading):
+            raise ValueError(f"reading must be a drop_env.kernel.reading.RingReading, not {type(reading).__name__}")
+        if reading is not None and reading.network.spec != self.network.spec:
+            raise ValueError("reading was made for another network; make it with this kernel's network "
+                             "(kernel.network)")
         a = _as_batch("a", a, B, "a′ is the forcing amplitude, e.g. 4.8")
         f = _as_batch("f", f, B, "f′ is the forcing frequency, e.g. 1.38")
         b = _as_batch("b", self.scene.b if b is None else b, B, "b′ is the damping coefficient, e.g. 1.0")
@@ -154,11 +166,22 @@ class Kernel:
         start = out.step.copy()
         n_samples = n_steps // every if self.scene.record else 0
         record = {name: self._buffer(name, B, n_samples) for name in self.scene.record}
-        self._advance(out, int(n_steps), a, 2 * np.pi * f, record, b, k)
+        sums, extra = None, ()
+        if reading is not None:
+            T = n_steps // every
+            sums = reading.buffers(B, reading.max_strobes(T, n_steps, self.scene.dt, f), out.positions, out.phase)
+            if self.reads_rings:
+                extra = (reading, sums)
+            else:  # the samples the reference reduces, besides what the scene records
+                record = {**{name: self._buffer(name, B, T) for name in ("positions", "phase")}, **record}
+        self._advance(out, int(n_steps), a, 2 * np.pi * f, record, b, k, *extra)
+        if reading is not None and not self.reads_rings:
+            reading.reduce_samples(sums, record["positions"], record["phase"])
+            record = {name: record[name] for name in self.scene.record}
         # A stopped member's samples repeat its frozen state, and say so: they carry the
         # substep of that state, whichever call the member stopped in.
         steps = np.minimum(start[:, None] + every * np.arange(1, n_samples + 1)[None, :], out.step[:, None])
-        return Rollout(out, record, steps if self.scene.record else None)
+        return Rollout(out, record, steps if self.scene.record else None, sums)
 
     def _buffer(self, name: str, B: int, T: int) -> np.ndarray:
         if name in ("positions", "velocities"):

@@ -58,10 +58,11 @@ class Network:
         """(N,) layer index of every mass (0 = centre)."""
         return np.repeat(np.arange(len(self.layers)), self.layers)
 
-    @property
-    def layer_slices(self) -> list[slice]:
+    @cached_property
+    def layer_slices(self) -> tuple[slice, ...]:
+        """The masses of each layer, a slice of the mass index (made once: every env step reads them)."""
         off = ring_offsets(self.layers)
-        return [slice(int(o), int(o) + n) for o, n in zip(off, self.layers)]
+        return tuple(slice(int(o), int(o) + n) for o, n in zip(off, self.layers))
 
     @property
     def fixed(self) -> np.ndarray:

@@ -70,9 +70,11 @@ class Rollout:
     Samples are the states after every ``record_every`` substeps; ``sample_steps``
     (B, T) gives the substep count of each. A member that stopped repeats its last
     good state from then on, and those samples carry that state's substep count (its
-    ``status`` says why it stopped).
+    ``status`` says why it stopped). ``reading``: the sums of a RingReading over the
+    call's samples (:mod:`drop_env.kernel.reading`), when one was given.
     """
 
     state: State
     record: dict[str, np.ndarray] = field(default_factory=dict)
     sample_steps: np.ndarray | None = None
+    reading: dict | None = None

@@ -421,9 +421,10 @@ class TorchKernel(Kernel):
 
     # ---------------------------------------------------------------- a call
 
-    def _prepare(self, B, n_samples):
-        """The static tensors for batch B (kept while B and the records' shape stay)."""
-        shape = (B, n_samples if self.scene.adaptive else 0)
+    def _prepare(self, B, n_samples, names=()):
+        """The static tensors for batch B recording ``names`` (kept while B and the
+        records stay)."""
+        shape = (B, n_samples if self.scene.adaptive else 0, tuple(names))
         if self._run is not None and self._run.shape == shape:
             return self._run
         self._blocks.clear()
@@ -447,14 +448,14 @@ class TorchKernel(Kernel):
             R.n_target = torch.zeros((), **i64)
             R.kept_x, R.kept_v = (torch.zeros((n, 2, B), dtype=dt, device=dev) for _ in range(2))
             R.n_samples = max(n_samples, 1)
-            for name in self.scene.record:  # the trial step writes into them: static too
+            for name in names:  # the trial step writes into them: static too
                 R.record[name] = self._device_buffer(name, B, n_samples)
         self._run = R
         # With records a block must end on every sample; the largest divisor of
         # record_every up to BLOCK keeps the blocks long.
         every = self.scene.record_every
         self._block_size = BLOCK
-        if self.scene.record and not self.scene.adaptive:
+        if names and not self.scene.adaptive:
             self._block_size = max(k for k in range(1, BLOCK + 1) if every % k == 0)
         return R
 
@@ -507,7 +508,7 @@ class TorchKernel(Kernel):
     def _advance(self, st, n_steps, a, omega, record, b, stiffness):
         B = st.batch_size
         n_samples = next(iter(record.values())).shape[1] if record else 0
-        R = self._prepare(B, n_samples)
+        R = self._prepare(B, n_samples, tuple(record))
         if n_steps > 0:
             # Capture first: the warm-up runs scribble on the static state.
             for k in {self._block_size, 1}:

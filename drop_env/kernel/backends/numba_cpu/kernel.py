@@ -17,6 +17,7 @@ from numba.core import event
 
 from ....physics.forces import LAW_CODES
 from ...front import Kernel
+from ...reading import offsets
 from .entries import entry_point
 from .layout import Batch, Call, Drive, Net, Records, Tableau
 from .workspace import work_buffers
@@ -76,6 +77,17 @@ def _chunk_size(batch: int, threads: int, cap: int) -> int:
     return 1 if share < 4 else min(cap, share)
 
 
+def _ring_buffers(reading, sums) -> dict:
+    """The Records fields of a ring reading (with no reading, arrays of no entries of the
+    same kinds: one compiled signature serves both)."""
+    if reading is None:
+        return {"ring": np.zeros(0, np.uint64), "ref": np.zeros(0), "sums": np.zeros((0, 0)),
+                "n_strobes": np.zeros(0, np.int64), "dims": np.zeros(12, np.int64)}
+    K, w, S = reading.lobes, sums["dev_sum"].shape[1], sums["strobes"].shape[1]
+    return {"ring": reading.masses, "ref": reading.reference, "sums": sums["flat"], "n_strobes": sums["n_strobes"],
+            "dims": np.array(offsets(K, w, S), np.int64)}
+
+
 class _CompileNotice(event.Listener):
     """Says on stderr, once, that numba starts compiling (it broadcasts "numba:compile"
     only when no cached kernel matched: a cache hit passes silently)."""
@@ -104,6 +116,7 @@ class NumbaKernel(Kernel):
     """
 
     backend = "numba"
+    reads_rings = True
 
     def __init__(self, scene, chunk: int | None = None, threads: int | None = None):
         super().__init__(scene)
@@ -151,7 +164,7 @@ class NumbaKernel(Kernel):
                 f"{', a partitioned tableau' if partitioned else ''}, "
                 f"{'one member at a time' if single else 'chunks of members'}")
 
-    def _advance(self, st, n_steps, a, omega, record, b, stiffness):
+    def _advance(self, st, n_steps, a, omega, record, b, stiffness, reading=None, sums=None):
         import numba
 
         sc = self.scene
@@ -160,9 +173,9 @@ class NumbaKernel(Kernel):
         T = n_steps // sc.record_every if record else 0
         N = self.network.n_masses
         shapes = {"positions": (T, 2, N, B), "velocities": (T, 2, N, B), "energy": (T, B), "phase": (T, B)}
-        # A quantity not recorded gets a buffer of no samples.
+        # A quantity not recorded gets a buffer of no samples; no reading, a ring of no masses.
         records = Records(**{name: np.empty(shape if name in record else (0,) + shape[1:])
-                             for name, shape in shapes.items()})
+                             for name, shape in shapes.items()}, **_ring_buffers(reading, sums))
         threads = self.threads or numba.get_num_threads()
         chunk = _chunk_size(B, threads, self.chunk)
         n_chunks = -(-B // chunk)

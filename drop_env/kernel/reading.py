@@ -1,0 +1,148 @@
+"""Sums over a call's samples of one ring, accumulated where the samples are made.
+
+A task reads a control interval through a few sums over its T samples (every
+``record_every`` substeps) of one ring's n masses, with d_i = r_i − r_i^ref the radial
+deviation of mass i from its reference radius:
+
+- ``power`` (B, K): Σ_t A_k(t)², the lobe powers, A_k = 2 |c_k| (|c_k| at the Nyquist
+  count n/2), c_k = (1/n) Σ_i d_i e^{−ikθ_i} with θ_i the mass's actual angle
+  (:func:`drop_env.observables.polygon_modes`);
+- ``power_sin``, ``power_cos`` (B, K): Σ_t sin φ_t A_k(t)², Σ_t cos φ_t A_k(t)², and
+  ``basis`` (B, 5): Σ_t sin φ_t, Σ_t cos φ_t, Σ_t sin² φ_t, Σ_t sin φ_t cos φ_t,
+  Σ_t cos² φ_t, with ``turned`` (B,): Σ over consecutive samples of (φ_t − φ_{t−1}) mod
+  2π: the normal equations of a least-squares fit of A_k² against 1, sin φ, cos φ;
+- with ``strobes``: ``dev_sum``, ``dev_sq`` (B, n): Σ_t d_i, Σ_t d_i², and the
+  stroboscopic radii (B, S, n) where the forcing phase wraps past 2π between two
+  consecutive samples (the call's start state counting as the sample before the first),
+  interpolated linearly in φ, ``n_strobes`` (B,) of them.
+
+The numba kernel accumulates them as it stores a sample, so nothing of size T·N leaves
+it; :func:`reduce_samples` is their numpy reference, computed from recorded positions and
+phases, and what the other backends return.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..observables import polygon_modes, radii
+
+TWO_PI = 2.0 * np.pi
+BASIS_SUMS = 5  # Σ sin, Σ cos, Σ sin², Σ sin cos, Σ cos²
+
+
+# The sums of a member, in this order, in one row of the flat buffer (the numba kernel
+# reads the same offsets, :func:`offsets`): the lobe powers and their sin and cos sums (K
+# each), the five basis sums, the turn, the last sample's phase, scratch for the
+# coefficients (2K), then, with strobes, the deviation sums, their squares and the last
+# sample's radii (w each) and the strobes (S·w).
+def offsets(K: int, w: int, S: int) -> tuple[int, ...]:
+    """Where each sum of a row starts: power, power_sin, power_cos, basis, turned,
+    last_phase, coef, dev_sum, dev_sq, last_r, strobes, and the row's width."""
+    power, power_sin, power_cos, basis = 0, K, 2 * K, 3 * K
+    turned = basis + BASIS_SUMS
+    last_phase = turned + 1
+    coef = last_phase + 1
+    dev_sum = coef + 2 * K
+    dev_sq, last_r, strobes = dev_sum + w, dev_sum + 2 * w, dev_sum + 3 * w
+    return power, power_sin, power_cos, basis, turned, last_phase, coef, dev_sum, dev_sq, last_r, strobes, strobes + S * w
+
+
+def flat_width(K: int, w: int, S: int) -> int:
+    return offsets(K, w, S)[-1]
+
+
+def sum_views(flat: np.ndarray, K: int, w: int, S: int) -> dict:
+    """The named sums of a flat (B, W) buffer, as views into it."""
+    o = offsets(K, w, S)
+    B = len(flat)
+    return {"flat": flat, "power": flat[:, o[0]:o[1]], "power_sin": flat[:, o[1]:o[2]],
+            "power_cos": flat[:, o[2]:o[3]], "basis": flat[:, o[3]:o[4]], "turned": flat[:, o[4]],
+            "last_phase": flat[:, o[5]], "dev_sum": flat[:, o[7]:o[8]], "dev_sq": flat[:, o[8]:o[9]],
+            "last_r": flat[:, o[9]:o[10]], "strobes": flat[:, o[10]:o[11]].reshape(B, S, w)}
+
+
+class RingReading:
+    """What to accumulate over a call's samples: the ring ``ring`` of ``network``, its
+    deviations from ``reference`` radii (n,), and, with ``strobes``, the stroboscopic
+    radii and the deviation sums."""
+
+    def __init__(self, network, ring: int, reference, strobes: bool = False):
+        if not 1 <= ring < len(network.layers):
+            raise ValueError(f"ring={ring} is not a ring of layers={network.layers}; give 1 .. {len(network.layers) - 1}")
+        self.network, self.ring, self.strobes = network, ring, bool(strobes)
+        sl = network.layer_slices[ring]
+        self.masses = np.arange(sl.start, sl.stop, dtype=np.uint64)
+        self.reference = np.array(reference, dtype=float)
+        if self.reference.shape != (len(self.masses),):
+            raise ValueError(f"reference has shape {self.reference.shape}; ring {ring} has {len(self.masses)} masses")
+        self.lobes = len(self.masses) // 2
+
+    def max_strobes(self, n_samples: int, n_steps: int, dt: float, f: np.ndarray) -> int:
+        """The most strobes a call can bring: one per forcing period begun, at most one per
+        sample (0 without strobes)."""
+        if not self.strobes:
+            return 0
+        return int(min(n_samples, np.floor(n_steps * dt * float(np.max(f, initial=0.0))) + 1))
+
+    def buffers(self, B: int, n_strobes: int, positions: np.ndarray, phase: np.ndarray) -> dict:
+        """Zeroed sums for B members, and the start state's radii and phase (the sample
+        before the first, for the strobes and the turn): views of one (B, W) float array,
+        ``"flat"``, that a kernel fills in one piece, and the strobe count ``"n_strobes"``."""
+        K, w = self.lobes, len(self.masses) if self.strobes else 0
+        flat = np.zeros((B, flat_width(K, w, n_strobes)))
+        sums = sum_views(flat, K, w, n_strobes)
+        sums["n_strobes"] = np.zeros(B, np.int64)
+        if w:
+            sums["last_r"][:] = radii(positions[:, self.masses.astype(np.int64)])
+        sums["last_phase"][:] = phase
+        return sums
+
+    def reduce_samples(self, sums: dict, positions: np.ndarray, phases: np.ndarray) -> None:
+        """Add the samples ``positions`` (B, T, N, 2) and ``phases`` (B, T) to ``sums``
+        (from :meth:`buffers`) in place: the numpy reference of the kernel's accumulation."""
+        amp = polygon_modes(positions, self.network, self.ring, reference=self.reference).amplitude
+        for name, value in power_sums(amp**2, phases).items():
+            sums[name] += value
+        last_phase = sums["last_phase"].copy()
+        sums["last_phase"][:] = phases[:, -1]
+        if not self.strobes:
+            return
+        r = radii(positions[:, :, self.masses.astype(np.int64)])  # (B, T, n)
+        d = r - self.reference
+        sums["dev_sum"] += d.sum(axis=1)
+        sums["dev_sq"] += (d * d).sum(axis=1)
+        ph = np.concatenate([last_phase[:, None], phases], axis=1)
+        x = np.concatenate([sums["last_r"][:, None], r], axis=1)
+        b, t = np.nonzero(ph[:, 1:] < ph[:, :-1])  # φ kept in [0, 2π): it drops where it passes 2π
+        p0, p1 = ph[b, t], ph[b, t + 1]
+        w = (TWO_PI - p0) / (p1 + TWO_PI - p0)
+        new = np.bincount(b, minlength=len(ph))
+        slot = sums["n_strobes"][b] + np.arange(len(b)) - (np.cumsum(new) - new)[b]
+        sums["strobes"][b, slot] = x[b, t] + w[:, None] * (x[b, t + 1] - x[b, t])
+        sums["n_strobes"] += new
+        sums["last_r"][:] = r[:, -1]
+
+    def of_samples(self, positions: np.ndarray, phases: np.ndarray, start_positions: np.ndarray,
+                   start_phase: np.ndarray) -> dict:
+        """The sums of samples given as arrays, positions (B, T, N, 2) and phases (B, T),
+        after a start state (``start_positions`` (B, N, 2), ``start_phase`` (B,)): what a
+        kernel call from that state with this reading returns for them."""
+        positions, phases = np.asarray(positions, dtype=float), np.asarray(phases, dtype=float)
+        T = positions.shape[1]
+        sums = self.buffers(len(positions), T if self.strobes else 0, np.asarray(start_positions, dtype=float),
+                            start_phase)
+        self.reduce_samples(sums, positions, phases)
+        return sums
+
+
+def power_sums(p2: np.ndarray, phases: np.ndarray) -> dict:
+    """The sums of the lobe powers ``p2`` (B, T, K) of T samples at forcing phases
+    ``phases`` (B, T): ``power``, ``power_sin``, ``power_cos``, ``basis`` and ``turned``."""
+    s, c = np.sin(phases), np.cos(phases)
+    return {
+        "power": p2.sum(axis=1),
+        "power_sin": np.einsum("bt,btk->bk", s, p2),
+        "power_cos": np.einsum("bt,btk->bk", c, p2),
+        "basis": np.stack([s.sum(1), c.sum(1), (s * s).sum(1), (s * c).sum(1), (c * c).sum(1)], axis=1),
+        "turned": np.sum(np.mod(np.diff(phases, axis=1), TWO_PI), axis=1),
+    }
