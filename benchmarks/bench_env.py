@@ -9,9 +9,10 @@ raw kernel (the env's own scene and kernel, so the same substeps) advances the s
 batch over the same simulated time with the same (a′, f′), one call per control
 interval, twice: with the task's ring reading (what the env needs of an interval,
 accumulated in the kernel: "kernel") and without it (the bare kernel). The env layer's
-overhead is (t_env − t_kernel) / t_kernel; ``over_bare`` is the env's member-substeps/s
-over the bare kernel's. Runs of env and kernels alternate and the fastest of
-``--repeats`` counts, so a neighbour's load on a shared machine biases no side. Every
+overhead is t_env / t_kernel − 1; ``over_bare`` is the env's member-substeps/s over the
+bare kernel's, t_bare / t_env. Runs of env and kernels alternate; rates are the fastest
+of ``--repeats``, ratios the median over the repeats of each repeat's own, so that a
+neighbour's load on a shared machine biases no side. Every
 row also gives simulated time units per second (member steps/s times the control
 interval). ``--info-keys`` makes the env with those info keys only (its lean mode). For
 a v1 id the v0 id of its task (DropPolygon-v0 for DropShape-v1) is timed in the same run
@@ -67,10 +68,13 @@ def bench(env_id: str, n: int, steps: int, repeats: int, env_kwargs: dict) -> di
     te, tk, tb = min(t_env), min(t_kernel), min(t_bare)
     interval = core.config.n_substeps * core.config.dt
     n_sub = core.config.n_substeps
+    # the ratios as medians over the repeats of each repeat's own: runs side by side share
+    # a neighbour's load, which the fastest of each side need not
     return {"n": n, "env_steps_per_s": n * steps / te, "kernel_steps_per_s": n * steps / tk,
             "substeps_per_s": n * steps * n_sub / te, "bare_substeps_per_s": n * steps * n_sub / tb,
             "sim_time_per_s": n * steps * interval / te, "interval": interval, "n_substeps": n_sub,
-            "overhead_fraction": (te - tk) / tk, "over_bare": tb / te}
+            "overhead_fraction": float(np.median(np.array(t_env) / np.array(t_kernel))) - 1.0,
+            "over_bare": float(np.median(np.array(t_bare) / np.array(t_env)))}
 
 
 V0_OF = {"drop_env/DropPolygon-v1": "drop_env/DropPolygon-v0", "drop_env/DropLocking-v1": "drop_env/DropLocking-v0",

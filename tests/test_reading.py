@@ -17,21 +17,23 @@ FIXED = replace(EnvConfig().scene, record=("positions", "phase"), record_every=1
 ADAPTIVE = replace(FIXED, integrator="dopri5", adaptive=True, dt=0.04, rtol=1e-7, atol=1e-9)
 
 
-def reading_of(kernel, strobes: bool) -> RingReading:
+def reading_of(kernel, strobes: bool, modes: bool = True) -> RingReading:
     net = kernel.network
     ring = len(net.layers) - 1
-    return RingReading(net, ring, radii(np.array(kernel.start_positions))[net.layer_slices[ring]], strobes)
+    return RingReading(net, ring, radii(np.array(kernel.start_positions))[net.layer_slices[ring]], strobes, modes)
 
 
 # numba's four compiled paths; the reference backends' one way (the front reduces their
-# samples), on torch's fixed steps (its adaptive path takes minutes on a CPU)
-CASES = [("numba", scene, batch) for scene in (FIXED, ADAPTIVE) for batch in (1, 8)] + [
-    ("numpy", FIXED, 8), ("numpy", ADAPTIVE, 8), ("torch", FIXED, 8)]
+# samples), on torch's fixed steps (its adaptive path takes minutes on a CPU); and a
+# reading of strobes only
+CASES = [("numba", scene, batch, True) for scene in (FIXED, ADAPTIVE) for batch in (1, 8)] + [
+    ("numpy", FIXED, 8, True), ("numpy", ADAPTIVE, 8, True), ("torch", FIXED, 8, True), ("numba", FIXED, 8, False)]
 
 
-@pytest.mark.parametrize("backend, scene, batch", CASES,
-                         ids=[f"{b}-{'adaptive' if s.adaptive else 'fixed'}-{n}" for b, s, n in CASES])
-def test_kernel_sums_are_the_reference_sums_of_its_samples(backend, scene, batch):
+@pytest.mark.parametrize("backend, scene, batch, modes", CASES,
+                         ids=[f"{b}-{'adaptive' if s.adaptive else 'fixed'}-{n}{'' if m else '-strobes only'}"
+                              for b, s, n, m in CASES])
+def test_kernel_sums_are_the_reference_sums_of_its_samples(backend, scene, batch, modes):
     """Three calls in a row, the last of several members blowing up in the second
     (a′ = 5000): every sum a kernel that records nothing returns equals the numpy
     reference's sums of the samples the same backend records, from the state the call
@@ -40,7 +42,7 @@ def test_kernel_sums_are_the_reference_sums_of_its_samples(backend, scene, batch
         pytest.importorskip("torch")
     kernel = build_kernel(scene, backend=backend)
     bare = build_kernel(replace(scene, record=()), backend=backend)  # records nothing: only the reading
-    reading = reading_of(kernel, strobes=True)
+    reading = reading_of(kernel, strobes=True, modes=modes)
     state = kernel.initial_state(batch, perturbation=0.02, rng=4, positions=np.array(kernel.start_positions))
     a = np.linspace(1.0, 5.0, batch)
     f = np.linspace(0.6, 1.4, batch)
@@ -56,9 +58,7 @@ def test_kernel_sums_are_the_reference_sums_of_its_samples(backend, scene, batch
         assert np.all(want["n_strobes"] <= room) and not want["strobes"][:, room:].any()
         want["strobes"] = want["strobes"][:, :room]
         for name, value in want.items():
-            if name == "flat":  # the named sums are views of it, and its scratch is the kernel's own
-                assert all(np.shares_memory(roll.reading[k], roll.reading["flat"]) for k in want if k != "n_strobes")
-                continue
+            assert roll.reading[name].flags.c_contiguous, name
             np.testing.assert_allclose(roll.reading[name], value, rtol=1e-11, atol=1e-13, err_msg=name)
         strobes += roll.reading["n_strobes"]
         state = roll.state

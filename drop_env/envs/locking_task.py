@@ -116,7 +116,8 @@ class _LockingRun:
                  interval: bool = False):
         self.task, self.ring = task, ring
         self.reference = reference
-        self.reading = RingReading(network, ring_number, reference, strobes=True)
+        # the lobe powers only for the observation's phase parts
+        self.reading = RingReading(network, ring_number, reference, strobes=True, modes=interval)
         self.observes_interval = interval
         self.buffer: StrobeBuffer | None = None
         self.s2 = self.n_eval = None

@@ -175,9 +175,11 @@ class Kernel:
             else:  # the samples the reference reduces, besides what the scene records
                 record = {**{name: self._buffer(name, B, T) for name in ("positions", "phase")}, **record}
         self._advance(out, int(n_steps), a, 2 * np.pi * f, record, b, k, *extra)
-        if reading is not None and not self.reads_rings:
-            reading.reduce_samples(sums, record["positions"], record["phase"])
-            record = {name: record[name] for name in self.scene.record}
+        if reading is not None:
+            if not self.reads_rings:
+                reading.reduce_samples(sums, record["positions"], record["phase"])
+                record = {name: record[name] for name in self.scene.record}
+            sums = reading.collect(sums)
         # A stopped member's samples repeat its frozen state, and say so: they carry the
         # substep of that state, whichever call the member stopped in.
         steps = np.minimum(start[:, None] + every * np.arange(1, n_samples + 1)[None, :], out.step[:, None])

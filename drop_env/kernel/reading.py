@@ -30,21 +30,21 @@ TWO_PI = 2.0 * np.pi
 BASIS_SUMS = 5  # Σ sin, Σ cos, Σ sin², Σ sin cos, Σ cos²
 
 
-# The sums of a member, in this order, in one row of the flat buffer (the numba kernel
-# reads the same offsets, :func:`offsets`): the lobe powers and their sin and cos sums (K
-# each), the five basis sums, the turn, the last sample's phase, scratch for the
-# coefficients (2K), then, with strobes, the deviation sums, their squares and the last
-# sample's radii (w each) and the strobes (S·w).
+# The sums of a member, in this order, down one column of the flat (W, B) buffer, the
+# members innermost so that the kernel's loops over a chunk's members vectorise (the numba
+# kernel reads the same offsets, :func:`offsets`): the lobe powers and their sin and cos
+# sums (K each), the five basis sums, the turn, the last sample's phase, then, with
+# strobes, the deviation sums, their squares and the last sample's radii (w each) and
+# the strobes (S·w).
 def offsets(K: int, w: int, S: int) -> tuple[int, ...]:
     """Where each sum of a row starts: power, power_sin, power_cos, basis, turned,
-    last_phase, coef, dev_sum, dev_sq, last_r, strobes, and the row's width."""
+    last_phase, dev_sum, dev_sq, last_r, strobes, and the row's width."""
     power, power_sin, power_cos, basis = 0, K, 2 * K, 3 * K
     turned = basis + BASIS_SUMS
     last_phase = turned + 1
-    coef = last_phase + 1
-    dev_sum = coef + 2 * K
+    dev_sum = last_phase + 1
     dev_sq, last_r, strobes = dev_sum + w, dev_sum + 2 * w, dev_sum + 3 * w
-    return power, power_sin, power_cos, basis, turned, last_phase, coef, dev_sum, dev_sq, last_r, strobes, strobes + S * w
+    return power, power_sin, power_cos, basis, turned, last_phase, dev_sum, dev_sq, last_r, strobes, strobes + S * w
 
 
 def flat_width(K: int, w: int, S: int) -> int:
@@ -52,21 +52,22 @@ def flat_width(K: int, w: int, S: int) -> int:
 
 
 def sum_views(flat: np.ndarray, K: int, w: int, S: int) -> dict:
-    """The named sums of a flat (B, W) buffer, as views into it."""
+    """The named sums of a flat (W, B) buffer, as views into it with the members first."""
     o = offsets(K, w, S)
-    B = len(flat)
-    return {"flat": flat, "power": flat[:, o[0]:o[1]], "power_sin": flat[:, o[1]:o[2]],
-            "power_cos": flat[:, o[2]:o[3]], "basis": flat[:, o[3]:o[4]], "turned": flat[:, o[4]],
-            "last_phase": flat[:, o[5]], "dev_sum": flat[:, o[7]:o[8]], "dev_sq": flat[:, o[8]:o[9]],
-            "last_r": flat[:, o[9]:o[10]], "strobes": flat[:, o[10]:o[11]].reshape(B, S, w)}
+    B = flat.shape[1]
+    return {"flat": flat, "power": flat[o[0]:o[1]].T, "power_sin": flat[o[1]:o[2]].T,
+            "power_cos": flat[o[2]:o[3]].T, "basis": flat[o[3]:o[4]].T, "turned": flat[o[4]],
+            "last_phase": flat[o[5]], "dev_sum": flat[o[6]:o[7]].T, "dev_sq": flat[o[7]:o[8]].T,
+            "last_r": flat[o[8]:o[9]].T, "strobes": flat[o[9]:o[10]].T.reshape(B, S, w)}
 
 
 class RingReading:
     """What to accumulate over a call's samples: the ring ``ring`` of ``network``, its
-    deviations from ``reference`` radii (n,), and, with ``strobes``, the stroboscopic
+    deviations from ``reference`` radii (n,); with ``modes`` the lobe powers and their
+    sums (K = n // 2 lobe counts; without, K = 0), with ``strobes`` the stroboscopic
     radii and the deviation sums."""
 
-    def __init__(self, network, ring: int, reference, strobes: bool = False):
+    def __init__(self, network, ring: int, reference, strobes: bool = False, modes: bool = True):
         if not 1 <= ring < len(network.layers):
             raise ValueError(f"ring={ring} is not a ring of layers={network.layers}; give 1 .. {len(network.layers) - 1}")
         self.network, self.ring, self.strobes = network, ring, bool(strobes)
@@ -75,7 +76,7 @@ class RingReading:
         self.reference = np.array(reference, dtype=float)
         if self.reference.shape != (len(self.masses),):
             raise ValueError(f"reference has shape {self.reference.shape}; ring {ring} has {len(self.masses)} masses")
-        self.lobes = len(self.masses) // 2
+        self.lobes = len(self.masses) // 2 if modes else 0
 
     def max_strobes(self, n_samples: int, n_steps: int, dt: float, f: np.ndarray) -> int:
         """The most strobes a call can bring: one per forcing period begun, at most one per
@@ -86,10 +87,10 @@ class RingReading:
 
     def buffers(self, B: int, n_strobes: int, positions: np.ndarray, phase: np.ndarray) -> dict:
         """Zeroed sums for B members, and the start state's radii and phase (the sample
-        before the first, for the strobes and the turn): views of one (B, W) float array,
+        before the first, for the strobes and the turn): views of one (W, B) float array,
         ``"flat"``, that a kernel fills in one piece, and the strobe count ``"n_strobes"``."""
         K, w = self.lobes, len(self.masses) if self.strobes else 0
-        flat = np.zeros((B, flat_width(K, w, n_strobes)))
+        flat = np.zeros((flat_width(K, w, n_strobes), B))
         sums = sum_views(flat, K, w, n_strobes)
         sums["n_strobes"] = np.zeros(B, np.int64)
         if w:
@@ -97,10 +98,17 @@ class RingReading:
         sums["last_phase"][:] = phase
         return sums
 
+    @staticmethod
+    def collect(sums: dict) -> dict:
+        """The sums a call returns: each a C-ordered array of its own, members first (a
+        view of the members-innermost buffer would make numpy sum a member's entries in
+        an order that depends on the batch size, and a member's figures with it)."""
+        return {name: np.ascontiguousarray(value) for name, value in sums.items() if name != "flat"}
+
     def reduce_samples(self, sums: dict, positions: np.ndarray, phases: np.ndarray) -> None:
         """Add the samples ``positions`` (B, T, N, 2) and ``phases`` (B, T) to ``sums``
         (from :meth:`buffers`) in place: the numpy reference of the kernel's accumulation."""
-        amp = polygon_modes(positions, self.network, self.ring, reference=self.reference).amplitude
+        amp = polygon_modes(positions, self.network, self.ring, reference=self.reference).amplitude[..., :self.lobes]
         for name, value in power_sums(amp**2, phases).items():
             sums[name] += value
         last_phase = sums["last_phase"].copy()
@@ -132,7 +140,7 @@ class RingReading:
         sums = self.buffers(len(positions), T if self.strobes else 0, np.asarray(start_positions, dtype=float),
                             start_phase)
         self.reduce_samples(sums, positions, phases)
-        return sums
+        return self.collect(sums)
 
 
 def power_sums(p2: np.ndarray, phases: np.ndarray) -> dict:

@@ -13,7 +13,7 @@ from .combinations import combine, combine_lanes, combine_partitioned
 from .forces import derivative_lanes, derivative_single, kinetic
 from .jit import (ENTRY, INNER_NOALIAS, advanced_phase, clip, failure_code, interval_clock, next_step, rms_error,
                   scaled_error, select, settle, shown_energy, trial_step, trial_verdict, verdict)
-from .records import copy_members, store
+from .records import copy_members, store_lanes
 from .workspace import carve
 
 
@@ -212,11 +212,11 @@ def adaptive_entry(law: int, partitioned: bool, single: bool, source: int):
                 move_lanes(cur, trial, kept, acc[0], acc[S - 1], take, back, landed)
                 for l in range(L):
                     if landed[l] and done[l] % every == 0:
-                        store(records, done[l] // every - 1, b0 + l, cur, l, last_e[l], ph[l])
+                        store_lanes(records, done[l] // every - 1, b0, cur, l, l + 1, last_e, ph)
             # A stopped member repeats its frozen state (and its energy) from then on.
             for l in range(L):
                 for m in range(done[l] // every, n_steps // every):
-                    store(records, m, b0 + l, cur, l, last_e[l], ph[l])
+                    store_lanes(records, m, b0, cur, l, l + 1, last_e, ph)
             copy_members(Q, b0, cur, 0, L)
             for l in range(L):
                 phase[b0 + l] = ph[l]

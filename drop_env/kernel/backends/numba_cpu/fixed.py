@@ -9,7 +9,7 @@ from ....physics.stability import OK
 from .combinations import combine, combine_partitioned
 from .forces import derivative_lanes, derivative_single, kinetic
 from .jit import ENTRY, advanced_phase, failure_code, select, shown_energy, verdict
-from .records import copy_members, store
+from .records import copy_members, store_lanes
 from .workspace import carve
 
 
@@ -106,8 +106,7 @@ def fixed_entry(law: int, partitioned: bool, single: bool, source: int):
                         ph[l] = prev_ph[l]
                         step[b0 + l] -= 1
                 if s > 0 and s % every == 0:
-                    for l in range(L):
-                        store(records, s // every - 1, b0 + l, cur, l, last_e[l], ph[l])
+                    store_lanes(records, s // every - 1, b0, cur, 0, L, last_e, ph)
                 if s == n_steps:
                     break
                 if n_alive == 0:

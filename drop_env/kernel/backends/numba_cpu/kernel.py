@@ -82,10 +82,10 @@ def _ring_buffers(reading, sums) -> dict:
     same kinds: one compiled signature serves both)."""
     if reading is None:
         return {"ring": np.zeros(0, np.uint64), "ref": np.zeros(0), "sums": np.zeros((0, 0)),
-                "n_strobes": np.zeros(0, np.int64), "dims": np.zeros(12, np.int64)}
-    K, w, S = reading.lobes, sums["dev_sum"].shape[1], sums["strobes"].shape[1]
+                "n_strobes": np.zeros(0, np.int64), "dims": np.zeros(11, np.int64), "scratch": np.zeros((0, 0))}
+    (_, B), K, w, S = sums["flat"].shape, reading.lobes, sums["dev_sum"].shape[1], sums["strobes"].shape[1]
     return {"ring": reading.masses, "ref": reading.reference, "sums": sums["flat"], "n_strobes": sums["n_strobes"],
-            "dims": np.array(offsets(K, w, S), np.int64)}
+            "dims": np.array(offsets(K, w, S), np.int64), "scratch": np.empty((2 * K + 8, B))}
 
 
 class _CompileNotice(event.Listener):

@@ -29,9 +29,11 @@ Call = namedtuple("Call", "n_steps dt forcing min_stretch max_growth every chunk
 # The record buffers: positions and velocities (T, 2, N, B), energy and phase (T, B); a
 # quantity not recorded has a buffer of no samples (T = 0). Then a ring reading
 # (drop_env.kernel.reading): the ring's masses and reference radii (none: no reading),
-# every member's sums in a row of one (B, W) array, the strobe counts (B,), and where each
-# sum starts in a row (reading.offsets, 12 numbers).
-Records = namedtuple("Records", "positions velocities energy phase ring ref sums n_strobes dims")
+# the members' sums, one column each of a (W, B) array, the strobe counts (B,), where each
+# sum starts in a column (reading.offsets, 11 numbers), and scratch (2K + 8, B) for a
+# sample's coefficients and per-member factors: the members innermost everywhere, so that
+# the loops over a chunk's members vectorise.
+Records = namedtuple("Records", "positions velocities energy phase ring ref sums n_strobes dims scratch")
 # What a force pass writes besides the accelerations, per member: a′ sin φ, and with the
 # check the smallest spring stretch, the potential energy and the smallest element area;
 # and, for a single member, each spring's force, d·d and 1/Δ (4, E).

@@ -41,72 +41,97 @@ def store(records, m, col, cur, l, energy, phase):
         records.energy[m, col] = energy
     if records.phase.shape[0] > 0:
         records.phase[m, col] = phase
-    if records.ring.shape[0] > 0:
-        read_ring(records, m, col, cur, l, phase)
 
 
 @njit(**INNER)
-def read_ring(rd, m, col, cur, l, phase):
-    """Add sample m of member column col (lane l of cur, at forcing phase ``phase``) to the
-    ring reading's sums (row col of ``rd.sums``, laid out at the offsets ``rd.dims`` of
-    :func:`drop_env.kernel.reading.offsets`): the numpy reference's
-    :meth:`drop_env.kernel.reading.RingReading.reduce_samples`, one sample at a time."""
+def store_lanes(records, m, b0, cur, l0, l1, energy, phase):
+    """Sample m of lanes l0..l1-1 of a chunk whose first member is b0: :func:`store` for
+    each, then the ring reading of them all (:func:`read_ring`)."""
+    for l in range(l0, l1):
+        store(records, m, b0 + l, cur, l, energy[l], phase[l])
+    if records.ring.shape[0] > 0:
+        read_ring(records, m, b0, cur, l0, l1, phase)
+
+
+@njit(**INNER)
+def read_ring(rd, m, b0, cur, l0, l1, phase):
+    """Add sample m of lanes l0..l1-1 of cur (members b0 + l, at forcing phases ``phase``)
+    to the ring reading's sums (column b0 + l of ``rd.sums``, laid out at the offsets
+    ``rd.dims`` of :func:`drop_env.kernel.reading.offsets`): the numpy reference's
+    :meth:`drop_env.kernel.reading.RingReading.reduce_samples`, one sample at a time.
+    Every loop over members is innermost and runs over the chunk's contiguous members,
+    so that it vectorises."""
     n = rd.ring.shape[0]
-    row = rd.sums[col]
-    o = rd.dims  # where each sum starts in the row: drop_env.kernel.reading.offsets
-    o_sin, o_cos, o_basis, o_turned, o_phase, o_re = o[1], o[2], o[3], o[4], o[5], o[6]
-    o_dev, o_sq, o_last, o_strobes = o[7], o[8], o[9], o[10]
+    o = rd.dims  # where each sum starts in a column: drop_env.kernel.reading.offsets
+    o_sin, o_cos, o_basis, o_turned, o_phase = o[1], o[2], o[3], o[4], o[5]
+    o_dev, o_sq, o_last, o_strobes = o[6], o[7], o[8], o[9]
     K = o_sin
-    o_im = o_re + K
     w = o_sq - o_dev
-    strobes = w > 0
-    last_phase = row[o_phase]
-    wrapped = strobes and phase < last_phase  # φ kept in [0, 2π): it drops where it passes 2π
-    weight = 0.0
-    slot = o_strobes + rd.n_strobes[col] * w
-    if wrapped:
-        weight = (TWO_PI - last_phase) / (phase + TWO_PI - last_phase)
-        rd.n_strobes[col] += 1
-    for k in range(K):
-        row[o_re + k] = 0.0
-        row[o_im + k] = 0.0
+    sums, sc = rd.sums, rd.scratch
+    # scratch rows: re (K), im (K), then the member's d, ux, uy, the running power pr, pi,
+    # r, and sin φ and cos φ
+    D, UX, UY, PR, PI, R, SIN, COS = 2 * K, 2 * K + 1, 2 * K + 2, 2 * K + 3, 2 * K + 4, 2 * K + 5, 2 * K + 6, 2 * K + 7
+    c0, c1 = b0 + l0, b0 + l1
+    for k in range(2 * K):
+        for c in range(c0, c1):
+            sc[k, c] = 0.0
+    for c in range(c0, c1):
+        sc[SIN, c] = math.sin(phase[c - b0])
+        sc[COS, c] = math.cos(phase[c - b0])
     for i in range(n):
         j = rd.ring[i]
-        x = cur[0, j, l]
-        y = cur[1, j, l]
-        r = math.hypot(x, y)
-        d = r - rd.ref[i]
-        if strobes:
-            row[o_dev + i] += d
-            row[o_sq + i] += d * d
-            if wrapped:
-                row[slot + i] = row[o_last + i] + weight * (r - row[o_last + i])
-            row[o_last + i] = r
-        # e^{-ikθ} as powers of the unit phasor (x - iy)/r, as the reference makes them
-        rr = r if r > 0 else 1.0
-        ux = x / rr
-        uy = -y / rr
-        pr = ux
-        pi = uy
+        ref = rd.ref[i]
+        for c in range(c0, c1):
+            x = cur[0, j, c - b0]
+            y = cur[1, j, c - b0]
+            r = math.sqrt(x * x + y * y)
+            inv = 1.0 / r if r > 0 else 1.0
+            # e^{-ikθ} as powers of the unit phasor (x - iy)/r, as the reference makes them
+            sc[R, c] = r
+            sc[D, c] = r - ref
+            sc[UX, c] = x * inv
+            sc[UY, c] = -y * inv
+            sc[PR, c] = sc[UX, c]
+            sc[PI, c] = sc[UY, c]
         for k in range(K):
-            row[o_re + k] += d * pr
-            row[o_im + k] += d * pi
-            pr, pi = pr * ux - pi * uy, pr * uy + pi * ux
-    s = math.sin(phase)
-    c = math.cos(phase)
+            for c in range(c0, c1):
+                d, pr, pi, ux, uy = sc[D, c], sc[PR, c], sc[PI, c], sc[UX, c], sc[UY, c]
+                sc[k, c] += d * pr
+                sc[K + k, c] += d * pi
+                sc[PR, c] = pr * ux - pi * uy
+                sc[PI, c] = pr * uy + pi * ux
+        if w > 0:
+            for c in range(c0, c1):
+                d, r = sc[D, c], sc[R, c]
+                sums[o_dev + i, c] += d
+                sums[o_sq + i, c] += d * d
+                last_phase = sums[o_phase, c]
+                ph = phase[c - b0]
+                if ph < last_phase:  # φ kept in [0, 2π): it drops where it passes 2π
+                    weight = (TWO_PI - last_phase) / (ph + TWO_PI - last_phase)
+                    last = sums[o_last + i, c]
+                    sums[o_strobes + rd.n_strobes[c] * w + i, c] = last + weight * (r - last)
+                sums[o_last + i, c] = r
     for k in range(K):
-        a = 2.0 * math.hypot(row[o_re + k] / n, row[o_im + k] / n)
-        if n % 2 == 0 and k == K - 1:
-            a *= 0.5  # the Nyquist lobe count n/2 has no conjugate partner
-        p2 = a * a
-        row[k] += p2
-        row[o_sin + k] += s * p2
-        row[o_cos + k] += c * p2
-    row[o_basis] += s
-    row[o_basis + 1] += c
-    row[o_basis + 2] += s * s
-    row[o_basis + 3] += s * c
-    row[o_basis + 4] += c * c
-    if m > 0:
-        row[o_turned] += (phase - last_phase) % TWO_PI
-    row[o_phase] = phase
+        for c in range(c0, c1):
+            re, im = sc[k, c] / n, sc[K + k, c] / n
+            p2 = 4.0 * (re * re + im * im)
+            if n % 2 == 0 and k == K - 1:
+                p2 *= 0.25  # the Nyquist lobe count n/2 has no conjugate partner
+            sums[k, c] += p2
+            sums[o_sin + k, c] += sc[SIN, c] * p2
+            sums[o_cos + k, c] += sc[COS, c] * p2
+    for c in range(c0, c1):
+        ph = phase[c - b0]
+        last_phase = sums[o_phase, c]
+        if w > 0 and ph < last_phase:
+            rd.n_strobes[c] += 1
+        s, co = sc[SIN, c], sc[COS, c]
+        sums[o_basis, c] += s
+        sums[o_basis + 1, c] += co
+        sums[o_basis + 2, c] += s * s
+        sums[o_basis + 3, c] += s * co
+        sums[o_basis + 4, c] += co * co
+        if m > 0:
+            sums[o_turned, c] += (ph - last_phase) % TWO_PI
+        sums[o_phase, c] = ph
