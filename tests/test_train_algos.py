@@ -197,8 +197,8 @@ def test_hyperparameter_blocks_per_algorithm(tmp_path):
 
 
 def test_unknown_algo_exits_2(capsys):
-    assert train.main(["--algo", "sac", "--no-progress"]) == 2
-    assert "--algo 'sac' is not one of ['ppo', 'recurrent-ppo']" in capsys.readouterr().err
+    assert train.main(["--algo", "a2c", "--no-progress"]) == 2
+    assert capsys.readouterr().err == "error: --algo 'a2c' is not one of ['ppo', 'recurrent-ppo', 'sac', 'tqc']\n"
 
 
 def test_v1_blocks_and_the_default_env():

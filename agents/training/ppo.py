@@ -1,4 +1,4 @@
-"""PPO and RecurrentPPO on a drop env: construction, and checkpoints that resume exactly.
+"""PPO, RecurrentPPO, SAC and TQC on a drop env: construction, and checkpoints that resume exactly.
 
 A checkpoint is taken at the start of a rollout (just after an update), where everything
 that decides the rest of the run is: the model and its optimiser (``model.zip``, which
@@ -6,9 +6,11 @@ also holds the step count, the last observation and the episode starts), the vec
 mid-episode (its members' states and RNGs), the VecMonitor's running episode sums, the
 VecNormalize statistics, the Python / NumPy / torch RNG states, the training episodes
 logged so far and, for RecurrentPPO, the LSTM states the next rollout starts from
-(``lstm.pkl``: sb3-contrib's save leaves them out and its load sets them to zero).
+(``lstm.pkl``: sb3-contrib's save leaves them out and its load sets them to zero), for
+SAC and TQC the replay buffer (``replay.pkl``, HER's episode bookkeeping included: SB3's
+save leaves it out too; a checkpoint is as large as the buffer's filled and empty rows).
 Restoring all of it continues the run as if it had never stopped: the parameters after a
-resume equal those of an uninterrupted run (tests/test_train.py checks this).
+resume equal those of an uninterrupted run (tests/test_train.py, tests/test_train_off_policy.py).
 
 A trained run as a policy is :mod:`agents.training.trained_policy`; the callback that
 logs, shows progress and checkpoints during training is :mod:`agents.training.callbacks`.
@@ -26,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from sb3_contrib import RecurrentPPO
-from stable_baselines3 import PPO
+from sb3_contrib import TQC, RecurrentPPO
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from drop_env.atomic import write_text
@@ -39,6 +42,7 @@ LATEST = "latest"  # a file naming the newest complete checkpoint folder
 MANIFEST = "manifest.json"  # written last into a checkpoint: size and checksum of every file
 CHECKPOINT_FILES = ("model.zip", "env.pkl", "rng.pkl", "episodes.csv", "state.json")
 LSTM_FILE = "lstm.pkl"  # RecurrentPPO's LSTM states at the checkpoint
+REPLAY_FILE = "replay.pkl"  # SAC's and TQC's replay buffer at the checkpoint
 KEEP = 2  # checkpoints kept: the newest and the one before it, to fall back on
 EPISODE_FIELDS = ("timesteps", "return", "length")
 
@@ -54,9 +58,9 @@ class _RolloutStartRNG:
     runs), so a checkpoint taken at the rollout's start must restore the RNGs as they were
     before that draw for the resumed run to draw the same matrix."""
 
-    def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps):
+    def collect_rollouts(self, *args, **kwargs):
         self.rng_at_rollout_start = rng_state()
-        return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        return super().collect_rollouts(*args, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
         return super()._excluded_save_params() + ["rng_at_rollout_start"]
@@ -70,8 +74,21 @@ class CheckpointedRecurrentPPO(_RolloutStartRNG, RecurrentPPO):
     """sb3-contrib's RecurrentPPO whose checkpoints at a rollout's start resume exactly."""
 
 
-ALGORITHMS = {"ppo": CheckpointedPPO, "recurrent-ppo": CheckpointedRecurrentPPO}
-TB_NAMES = {"ppo": "PPO", "recurrent-ppo": "RecurrentPPO"}
+class CheckpointedSAC(_RolloutStartRNG, SAC):
+    """SAC whose checkpoints at a rollout's start (before its gSDE noise) resume exactly."""
+
+
+class CheckpointedTQC(_RolloutStartRNG, TQC):
+    """sb3-contrib's TQC whose checkpoints at a rollout's start resume exactly."""
+
+
+ALGORITHMS = {"ppo": CheckpointedPPO, "recurrent-ppo": CheckpointedRecurrentPPO, "sac": CheckpointedSAC,
+              "tqc": CheckpointedTQC}
+BASES = {"ppo": PPO, "recurrent-ppo": RecurrentPPO, "sac": SAC, "tqc": TQC}  # what a model .zip loads as
+TB_NAMES = {"ppo": "PPO", "recurrent-ppo": "RecurrentPPO", "sac": "SAC", "tqc": "TQC"}
+# The module a saved policy class comes from says which algorithm saved a model .zip.
+POLICY_MODULES = {"sb3_contrib.common.recurrent": "recurrent-ppo", "sb3_contrib.tqc": "tqc",
+                  "stable_baselines3.sac": "sac"}
 
 
 def wrap_env(venv, cfg: PPOConfig):
@@ -88,11 +105,12 @@ def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: s
     cls = ALGORITHMS[check_algo(algo)]
     cfg = cfg.for_spaces(algo, venv.observation_space)
     return cls(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
-               **cfg.ppo_kwargs())
+               **cfg.algo_kwargs(algo, venv.observation_space))
 
 
 def algo_of(model) -> str:
-    return "recurrent-ppo" if isinstance(model, RecurrentPPO) else "ppo"
+    # none of the four derives from another (RecurrentPPO is not a PPO, nor TQC a SAC)
+    return next(name for name, cls in BASES.items() if isinstance(model, cls))
 
 
 def algo_of_zip(zip_path: Path) -> str:
@@ -105,7 +123,7 @@ def algo_of_zip(zip_path: Path) -> str:
     except (OSError, KeyError, ValueError, zipfile.BadZipFile) as e:
         raise UserError(f"{str(zip_path)!r} is not a model .zip that stable-baselines3 saved ({e})") from None
     module = data.get("policy_class", {}).get("__module__", "")
-    return "recurrent-ppo" if module.startswith("sb3_contrib.common.recurrent") else "ppo"
+    return next((algo for prefix, algo in POLICY_MODULES.items() if module.startswith(prefix)), "ppo")
 
 
 def _lstm_to_cpu(states) -> tuple:
@@ -213,6 +231,8 @@ def save_checkpoint(run_dir: Path, model: PPO, episodes: list[dict], extra: dict
         if isinstance(model, RecurrentPPO):
             with open(tmp / LSTM_FILE, "wb") as fh:
                 pickle.dump(_lstm_to_cpu(model._last_lstm_states), fh)
+        if isinstance(model, OffPolicyAlgorithm):
+            model.save_replay_buffer(tmp / REPLAY_FILE)
         # the episode count also marks a checkpoint written with a manifest (see checkpoint_problem)
         (tmp / "state.json").write_text(json.dumps({"num_timesteps": model.num_timesteps, "episodes": len(episodes),
                                                     **extra}, indent=2))
@@ -298,6 +318,11 @@ def load_checkpoint(path: Path, device: str, tensorboard_log: str | None) -> tup
     cls = ALGORITHMS[algo_of_zip(path / "model.zip")]
     # force_reset=False keeps the saved last observation: the env continues mid-episode
     model = cls.load(path / "model.zip", env=venv, device=device, force_reset=False)
+    if isinstance(model, OffPolicyAlgorithm):
+        if not (path / REPLAY_FILE).exists():
+            raise CheckpointError(f"{path} has no {REPLAY_FILE}: the replay buffer of an off-policy run")
+        # the members continue their episodes: HER must not cut the last ones short
+        model.load_replay_buffer(path / REPLAY_FILE, truncate_last_traj=False)
     if isinstance(model, RecurrentPPO):
         with open(path / LSTM_FILE, "rb") as fh:
             saved = pickle.load(fh)

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id, parse_env_kwargs, plain
-from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig
+from agents.training.hyperparams import ALGOS, DEFAULT_FILE, config_class
 
 
 @dataclass
@@ -124,8 +124,8 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
                             f"(with --resume give only {flags(RESUME_OPTIONS[1:])})")
         try:
             run = yaml.safe_load((run_dir / "config.yaml").read_text())
-            run["hyperparams"] = PPOConfig.from_dict(run["hyperparams"]).to_dict()  # checked again
             run.setdefault("algo", "ppo")  # runs from before --algo
+            run["hyperparams"] = config_class(run["algo"]).from_dict(run["hyperparams"]).to_dict()  # checked again
             run.setdefault("val_episodes", Args.val_episodes)
             run.setdefault("eval_every", None)
         except (yaml.YAMLError, TypeError, KeyError, ValueError, AttributeError) as e:
@@ -144,8 +144,8 @@ def resolve(args: Args, given: set[str] = frozenset()) -> dict:
     _check_out(out)
     check_env_id(args.env)
     try:
-        cfg = PPOConfig.from_file(args.config, args.env, args.algo).override(n_envs=args.n_envs,
-                                                                             n_timesteps=args.timesteps)
+        cfg = config_class(args.algo).from_file(args.config, args.env, args.algo).override(
+            n_envs=args.n_envs, n_timesteps=args.timesteps)
     except ValueError as e:  # a bad file or value: the user's to fix, not a traceback
         raise UserError(str(e)) from None
     env_kwargs = {**parse_env_kwargs(cfg.env_kwargs), **parse_env_kwargs(args.env_kwargs)}

@@ -1,8 +1,9 @@
-"""Train PPO (stable-baselines3) or RecurrentPPO (sb3-contrib) on a drop environment.
+"""Train PPO or SAC (stable-baselines3), RecurrentPPO or TQC (sb3-contrib) on a drop environment.
 
     python train.py                                    # the default env, PPO
     python train.py --env drop_env/DropPolygon-v0 --env-kwargs target_lobes=4 --seed 1
     python train.py --algo recurrent-ppo --timesteps 20000
+    python train.py --algo tqc --env drop_env/DropShape-v1      # TQC with HER's replay buffer
     python train.py --resume runs/DropLocking-v0-s0-20261214-231500   # after Ctrl-C or a kill
 
 Writes into the run folder (``--out``, default runs/<env>-<algo>-s<seed>-<time>/):
@@ -10,7 +11,7 @@ Writes into the run folder (``--out``, default runs/<env>-<algo>-s<seed>-<time>/
     config.yaml          the exact configuration (arguments, hyperparameters, versions)
     checkpoints/         the last two checkpoints (every --checkpoint-every steps): model,
                          env mid-episode, VecNormalize statistics, RNG states, episodes
-                         (and RecurrentPPO's LSTM states)
+                         (and RecurrentPPO's LSTM states, SAC's and TQC's replay buffer)
     model.zip            the final model (+ vecnormalize.pkl when observations are normalised)
     best/                the model of the best validation (model.zip, vecnormalize.pkl, best.json)
     validation.csv       every validation: env steps, mean/std return, task score, success rate
@@ -32,8 +33,11 @@ it ran the env with the same keyword arguments; else the study's grid search run
 last line says which), cached in <out's parent>/cache/.
 
 The hyperparameters come from agents/training/hyperparams.yml (or --config): the block of the env
-id (``recurrent-ppo:<id>`` for --algo recurrent-ppo); --timesteps and --n-envs override
-theirs. A Dict observation (goal-conditioned env) gets the algorithm's MultiInput policy.
+id (``recurrent-ppo:<id>``, ``sac:<id>``, ``tqc:<id>`` for the other algorithms); --timesteps
+and --n-envs override theirs. A Dict observation (goal-conditioned env) gets the algorithm's
+MultiInput policy, and SAC and TQC there SB3's HerReplayBuffer (the block's ``her``).
+Checkpoints and validations fall at an update's start: every rollout for PPO, every
+``train_freq`` steps of all members for SAC and TQC.
 --resume continues from the newest checkpoint that loads (falling back to the one before
 it, and saying so); with it only --timesteps (a larger total extends a finished run),
 --device, --checkpoint-every, --eval-episodes, --baseline and --progress may be given.
@@ -50,7 +54,7 @@ from pathlib import Path
 
 from drop_env.atomic import write_text
 from agents.evaluation.env_factory import UserError, make_vec_env, parse_env_kwargs
-from agents.training.hyperparams import ALGOS, PPOConfig
+from agents.training.hyperparams import ALGOS, OFF_POLICY, config_class
 from agents.training.run_args import STUDY_DATA, parse_args, resolve
 
 
@@ -77,11 +81,13 @@ def main(argv=None) -> int:
                       f"eval.json); give --timesteps N with N > {done} to train it on", file=sys.stderr)
                 return 0
         env_kwargs = parse_env_kwargs(run["env_kwargs"])
-        cfg = PPOConfig.from_dict(run["hyperparams"])
+        cfg = config_class(run["algo"]).from_dict(run["hyperparams"])
         # fail on a bad keyword now, before anything is written
         venv = make_vec_env(run["env"], cfg.n_envs, run["seed"], env_kwargs)
         try:
             cfg.for_spaces(run["algo"], venv.observation_space)
+            if run["algo"] in OFF_POLICY:
+                cfg.check_episodes(venv.observation_space, episode_limit(run["env"], env_kwargs))
         except ValueError as e:
             venv.close()
             raise UserError(str(e)) from None
@@ -91,7 +97,13 @@ def main(argv=None) -> int:
         return 2
 
 
-def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, resume: bool) -> int:
+def episode_limit(env_id: str, env_kwargs: dict) -> int | None:
+    import gymnasium
+
+    return env_kwargs.get("max_episode_steps") or gymnasium.spec(env_id).max_episode_steps
+
+
+def train(run: dict, cfg, venv, env_kwargs: dict, progress: bool, resume: bool) -> int:
     import torch
     import yaml
 
@@ -113,10 +125,7 @@ def train(run: dict, cfg: PPOConfig, venv, env_kwargs: dict, progress: bool, res
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
     loaded = ppo.load_latest(run_dir, device, tb, log) if resume else None
     if run.get("eval_every") is None:  # fixed at the start: an extended run keeps its schedule
-        import gymnasium
-
-        steps = env_kwargs.get("max_episode_steps") or gymnasium.spec(run["env"]).max_episode_steps
-        run["eval_every"] = every_default(total, cfg.rollout_steps, cfg.n_envs, steps)
+        run["eval_every"] = every_default(total, cfg.rollout_steps, cfg.n_envs, episode_limit(run["env"], env_kwargs))
     if loaded is not None:
         model, episodes, state, ckpt = loaded
         if model.num_timesteps > total:

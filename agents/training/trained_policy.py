@@ -13,11 +13,12 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation.env_factory import UserError
-from agents.training.ppo import algo_of, algo_of_zip, latest_checkpoint
+from agents.training.hyperparams import OFF_POLICY
+from agents.training.ppo import BASES, algo_of, algo_of_zip, latest_checkpoint
 
 
 class TrainedPolicy:
-    """A trained PPO or RecurrentPPO model acting deterministically over a batch of n
+    """A trained PPO, RecurrentPPO, SAC or TQC model acting deterministically over a batch of n
     episodes, with the protocol of agents.policies (``name``, ``start(n, env)``,
     ``act(obs, info) -> (n, 2)``): observations (a Box array or a dict of arrays)
     normalised with the training statistics (frozen); for RecurrentPPO the LSTM states of
@@ -70,11 +71,13 @@ def _resolve_model_path(path: Path) -> Path:
 def load_policy(path: str | Path, device: str = "cpu", name: str | None = None) -> TrainedPolicy:
     """The policy of a train.py run folder (its final model, else its latest checkpoint),
     its ``best/`` folder (the best validated model), a checkpoint folder or a model .zip
-    (with vecnormalize.pkl beside it if it was normalised); PPO or RecurrentPPO, as the
-    .zip says. ``name`` defaults to the algorithm (``ppo``, ``recurrent-ppo``)."""
+    (with vecnormalize.pkl beside it if it was normalised); PPO, RecurrentPPO, SAC or TQC,
+    as the .zip says. ``name`` defaults to the algorithm (``ppo``, ``recurrent-ppo``, ...)."""
     zip_path = _resolve_model_path(Path(path))
-    cls = RecurrentPPO if algo_of_zip(zip_path) == "recurrent-ppo" else PPO
-    model = cls.load(zip_path, device=device)
+    algo = algo_of_zip(zip_path)
+    # acting needs no replay buffer: a one-row plain one (HER's would need the env)
+    buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1} if algo in OFF_POLICY else {}
+    model = BASES[algo].load(zip_path, device=device, custom_objects=buffer)
     normalize = None
     stats = zip_path.parent / "vecnormalize.pkl"
     env_pkl = zip_path.parent / "env.pkl"

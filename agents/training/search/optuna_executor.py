@@ -34,7 +34,7 @@ from pathlib import Path
 import yaml
 
 from agents.evaluation.env_factory import UserError, check_env_id
-from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig, block_keys
+from agents.training.hyperparams import DEFAULT_FILE, ON_POLICY, PPOConfig, block_keys
 from agents.training.search.space import block, check_space, read_space
 from agents.training.search.trial import Trial, arguments, outcome
 
@@ -89,8 +89,8 @@ def run_search(env_id: str, algo: str, trials: int, timesteps: int, seed: int = 
     from optuna.trial import TrialState
 
     check_env_id(env_id)
-    if algo not in ALGOS:
-        raise UserError(f"--algo {algo!r} is not one of {list(ALGOS)}")
+    if algo not in ON_POLICY:  # the search space is PPO's
+        raise UserError(f"--algo {algo!r} is not one of {list(ON_POLICY)}")
     for name, value in (("--trials", trials), ("--timesteps", timesteps), ("--val-episodes", val_episodes)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise UserError(f"{name} {value!r} must be an integer >= 1")
@@ -171,7 +171,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.search [--executor optuna]",
                                 description=__doc__.split("\n")[0] + " (--executor ray: on a Ray cluster)")
     p.add_argument("--id", "--env", dest="env", required=True, help="registered env id, e.g. drop_env/DropPolygon-v1")
-    p.add_argument("--algo", default="ppo", help=f"{' or '.join(ALGOS)}")
+    p.add_argument("--algo", default="ppo", help=f"{' or '.join(ON_POLICY)}")
     p.add_argument("--trials", type=int, default=6, help="trials (train.py runs) of the search")
     p.add_argument("--timesteps", type=int, default=15000, help="env steps of each trial")
     p.add_argument("--seed", type=int, default=0, help="seeds the sampler and every trial's training")

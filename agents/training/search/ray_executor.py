@@ -43,7 +43,7 @@ from pathlib import Path
 
 
 from agents.evaluation.env_factory import DEFAULT_ENV, UserError, check_env_id
-from agents.training.hyperparams import ALGOS, DEFAULT_FILE, PPOConfig
+from agents.training.hyperparams import DEFAULT_FILE, ON_POLICY, PPOConfig
 from agents.training.launch import child_env, train_command
 from agents.training.search.space import block, check_space, read_space
 from agents.training.search.trial import Trial, arguments, outcome
@@ -256,7 +256,7 @@ def tune_ppo(setup: Setup, space: dict, *, samples: int, seeds: int, scheduler: 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.search --executor ray", description=__doc__.split("\n")[0])
     p.add_argument("--env", default=DEFAULT_ENV, help=f"registered env id (default {DEFAULT_ENV})")
-    p.add_argument("--algo", default="ppo", help=f"{' or '.join(ALGOS)}")
+    p.add_argument("--algo", default="ppo", help=f"{' or '.join(ON_POLICY)}")
     p.add_argument("--config", default=str(DEFAULT_FILE), help="hyperparameter YAML whose env block is varied")
     p.add_argument("--space", default=None, help="search space YAML (default: agents.training.search.space.SPACES)")
     p.add_argument("--samples", type=int, default=4, help="variants drawn from the space (default 4)")
