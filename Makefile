@@ -20,7 +20,7 @@ e = gym.make("drop_env/DropPolygon-v1"); e.reset(seed=0); e.step(e.action_space.
 v = gym.make_vec("drop_env/DropPolygon-v1", num_envs=64, vectorization_mode="vector_entry_point"); \
 v.reset(seed=0); v.step(v.action_space.sample())
 
-.PHONY: install install-dev train simulate test bench docs docs-baselines docs-environments docs-reproduction clean
+.PHONY: install install-dev train simulate test bench docs docs-baselines docs-environments docs-reproduction docs-scores clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -54,7 +54,7 @@ bench: install
 
 # The docs the code writes, each regenerated on purpose by the one command that writes it
 # into docs/ (the runs behind them are cached under runs/, so a rerun redoes what is missing).
-docs: docs-baselines docs-environments docs-reproduction
+docs: docs-baselines docs-environments docs-reproduction docs-scores
 
 docs-baselines: install
 	$(BIN)/python -m agents.results --set v1 --out docs
@@ -65,6 +65,13 @@ docs-environments: install
 
 docs-reproduction: install
 	$(BIN)/python -m drop_env reproduce --out docs
+
+# The score tables (docs/data/scores) from the v1 study's data and the v2 references; the
+# ids' reward_threshold in drop_env/envs/__init__.py is the tables' (tests/test_scores.py).
+docs-scores: install
+	$(BIN)/python -m drop_env.envs.references --seeds 32 --oracle-seeds 128 --out runs/refs --json
+	mkdir -p docs/data/references && cp runs/refs/references.json docs/data/references/
+	$(BIN)/python -m agents.studies.scores --out docs/data/scores
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

@@ -162,3 +162,80 @@ recurrent-ppo:drop_env/DropShape-v1:
     n_lstm_layers: 1
     enable_critic_lstm: false
     log_std_init: -0.244
+
+# SAC (stable-baselines3; train.py --algo sac) and TQC (sb3-contrib; --algo tqc). Blocks
+# keyed `sac:<id>` and `tqc:<id>` (rl_zoo3 never looks them up), `sac:default` and
+# `tqc:default` for ids without one. Keys are OffPolicyConfig's (agents/training/hyperparams.py):
+# the algorithm's keyword arguments plus n_envs, n_timesteps, normalize, env_kwargs and
+# `her` (HerReplayBuffer's options on a goal-conditioned env: true is n_sampled_goal 4,
+# strategy future, copy_info_dict, so that a relabelled reward keeps the control cost).
+# How they were chosen: rl-baselines3-zoo's SAC/TQC blocks for continuous control
+# (PyBullet: lr 7.3e-4..3e-4, batch 256, tau 0.02, one gradient step per env step,
+# entropy coefficient learned, [256, 256]-sized nets; TQC: 25 quantiles, 2 critics, the top
+# 2 per net dropped; the Fetch HER blocks: future strategy, 4 sampled goals), with what
+# this task changes: gamma 0.95 and normalised observations as PPO's blocks (above, the
+# same reasons), PPO's budget of 40960 env steps and a buffer that holds all of them
+# (a checkpoint saves the whole buffer), 8 members (one batched kernel call per step)
+# with 8 gradient steps after each step of all of them. Updates start after every
+# member's first episode (8 x 150 steps; 8 x 750 for Shape, where HER needs finished
+# episodes). No search was run for these blocks (agents.search varies PPO's blocks only).
+sac:default: &sac
+  policy: MlpPolicy
+  n_envs: 8
+  n_timesteps: 40960
+  learning_rate: 3.0e-4
+  buffer_size: 40960
+  learning_starts: 1200
+  batch_size: 256
+  tau: 0.02
+  gamma: 0.95
+  train_freq: 1
+  gradient_steps: 8
+  ent_coef: auto
+  target_entropy: auto
+  use_sde: false
+  policy_kwargs:
+    net_arch: [256, 256]
+  her: true
+  normalize:
+    norm_obs: true
+    norm_reward: false
+  env_kwargs: {}
+
+tqc:default: &tqc
+  <<: *sac
+  top_quantiles_to_drop_per_net: 2
+  policy_kwargs:
+    net_arch: [256, 256]
+    n_quantiles: 25
+    n_critics: 2
+
+sac:drop_env/DropPolygon-v1: {<<: *sac}
+sac:drop_env/DropLocking-v1: {<<: *sac}
+sac:drop_env/DropPolygon-v2: {<<: *sac}
+sac:drop_env/DropLocking-v2: {<<: *sac}
+tqc:drop_env/DropPolygon-v1: {<<: *tqc}
+tqc:drop_env/DropLocking-v1: {<<: *tqc}
+tqc:drop_env/DropPolygon-v2: {<<: *tqc}
+tqc:drop_env/DropLocking-v2: {<<: *tqc}
+
+# Shape: the MultiInput policy, only `observation` normalised (the goal one-hots pass as
+# they are), HER's buffer, updates from the end of the members' first 750-step episodes.
+sac:drop_env/DropShape-v1: &sac_shape
+  <<: *sac
+  policy: MultiInputPolicy
+  learning_starts: 6000
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    norm_obs_keys: [observation]
+sac:drop_env/DropShape-v2: {<<: *sac_shape}
+tqc:drop_env/DropShape-v1: &tqc_shape
+  <<: *tqc
+  policy: MultiInputPolicy
+  learning_starts: 6000
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    norm_obs_keys: [observation]
+tqc:drop_env/DropShape-v2: {<<: *tqc_shape}

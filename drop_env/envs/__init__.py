@@ -35,9 +35,18 @@ _IDS = {
     "drop_env/DropShape-v2": ("drop_env.envs.shape:DropShapeV2Env", "drop_env.envs.shape:DropShapeV2VectorEnv",
                               v2.MAX_EPISODE_STEPS["shape"]),
 }
+# reward_threshold: the best constant forcing's mean return on the test episodes, so that
+# "solved" means "beats open loop"; the numbers are docs/data/scores/<id>.json's
+# (python -m agents.studies.scores), held equal to them by tests/test_scores.py.
+REWARD_THRESHOLDS = {
+    "drop_env/DropPolygon-v1": 73.0974814936597,
+    "drop_env/DropLocking-v1": 125.5373089442821,
+    "drop_env/DropShape-v1": 66.64933023494383,
+}
 for _id, (_entry, _vector, _steps) in _IDS.items():
     if _id not in registry:  # importing twice (e.g. reload) must not warn
-        register(id=_id, entry_point=_entry, vector_entry_point=_vector, max_episode_steps=_steps)
+        register(id=_id, entry_point=_entry, vector_entry_point=_vector, max_episode_steps=_steps,
+                 reward_threshold=REWARD_THRESHOLDS.get(_id))
 
 __all__ = ["DropPolygonEnv", "DropPolygonVectorEnv", "DropLockingEnv", "DropLockingVectorEnv",
            "DropPolygonV1Env", "DropPolygonV1VectorEnv", "DropLockingV1Env", "DropLockingV1VectorEnv",
