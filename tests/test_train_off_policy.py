@@ -157,3 +157,4 @@ def test_off_policy_blocks(tmp_path):
         OffPolicyConfig(gradient_steps=0)
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['n_steps'\]"):
         OffPolicyConfig.from_dict({"n_steps": 128})
+
