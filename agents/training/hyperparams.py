@@ -129,24 +129,24 @@ def _check_normalize(normalize):
     return normalize
 
 
-def _dict_policy(self, algo: str, observation_space):
-    """``self`` as ``algo`` runs it on ``observation_space``: the algorithm's Dict policy
+def _dict_policy(cfg, algo: str, observation_space):
+    """``cfg`` as ``algo`` runs it on ``observation_space``: the algorithm's Dict policy
     for a Dict observation, with only its ``observation`` key normalised unless
     ``norm_obs_keys`` says otherwise; a ValueError for a policy that is not the algorithm's."""
     import gymnasium as gym
 
     box, multi = POLICIES[check_algo(algo)]
-    if self.policy not in (box, multi):
-        raise ValueError(f"policy={self.policy!r} is not a policy of {algo}; use {box} (or {multi} for a Dict "
+    if cfg.policy not in (box, multi):
+        raise ValueError(f"policy={cfg.policy!r} is not a policy of {algo}; use {box} (or {multi} for a Dict "
                          f"observation: it is picked by itself)")
     if not isinstance(observation_space, gym.spaces.Dict):
-        if self.policy == multi:
+        if cfg.policy == multi:
             raise ValueError(f"policy={multi!r} needs a Dict observation space, not {observation_space}; use {box}")
-        return self
-    normalize = self.normalize
+        return cfg
+    normalize = cfg.normalize
     if normalize and normalize.get("norm_obs", True) and "norm_obs_keys" not in normalize:
         normalize = {**normalize, "norm_obs_keys": list(NORMALISED_DICT_KEYS)}
-    return replace(self, policy=multi, normalize=normalize)
+    return replace(cfg, policy=multi, normalize=normalize)
 
 
 @dataclass(frozen=True)
