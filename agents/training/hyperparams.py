@@ -235,7 +235,7 @@ class OffPolicyConfig(_Block):
     tau: float = 0.02
     gamma: float = 0.95
     train_freq: int = 1
-    gradient_steps: int = 8
+    gradient_steps: int = 2
     ent_coef: str | float = "auto"
     target_entropy: str | float = "auto"
     use_sde: bool = False

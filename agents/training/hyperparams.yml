@@ -176,7 +176,9 @@ recurrent-ppo:drop_env/DropShape-v1:
 # this task changes: gamma 0.95 and normalised observations as PPO's blocks (above, the
 # same reasons), PPO's budget of 40960 env steps and a buffer that holds all of them
 # (a checkpoint saves the whole buffer), 8 members (one batched kernel call per step)
-# with 8 gradient steps after each step of all of them. Updates start after every
+# with 2 gradient steps after each step of all of them: a quarter of the zoo's one per
+# env step, as on two CPU cores the updates, not the env, are the cost of an off-policy
+# run (benchmarks/bench_train.py --algo sac shows the split). Updates start after every
 # member's first episode (8 x 150 steps; 8 x 750 for Shape, where HER needs finished
 # episodes). No search was run for these blocks (agents.search varies PPO's blocks only).
 sac:default: &sac
@@ -190,7 +192,7 @@ sac:default: &sac
   tau: 0.02
   gamma: 0.95
   train_freq: 1
-  gradient_steps: 8
+  gradient_steps: 2
   ent_coef: auto
   target_entropy: auto
   use_sde: false
