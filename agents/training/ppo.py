@@ -109,8 +109,9 @@ def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: s
 
 
 def algo_of(model) -> str:
-    # none of the four derives from another (RecurrentPPO is not a PPO, nor TQC a SAC)
-    return next(name for name, cls in BASES.items() if isinstance(model, cls))
+    # none of the four derives from another (RecurrentPPO is not a PPO, nor TQC a SAC);
+    # anything else acts as PPO's model does
+    return next((name for name, cls in BASES.items() if isinstance(model, cls)), "ppo")
 
 
 def algo_of_zip(zip_path: Path) -> str:
