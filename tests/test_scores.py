@@ -133,3 +133,19 @@ def test_a_table_of_another_format_is_refused(tmp_path):
     score_tables.table_path(ENV, tmp_path).write_text(json.dumps({**table, "format": 0}))
     with pytest.raises(score_tables.UserError, match="is not a format-1 score table"):
         score_tables.read_table(ENV, tmp_path)
+
+
+def test_v2_tables_keep_the_references_episodes_and_seeds():
+    source = ROOT / scores.REFERENCES
+    data = json.loads(source.read_text())
+    tables = {t["id"]: t for t in scores.v2_tables(data, source, {})}
+    assert sorted(tables) == sorted(scores.V2_POLICIES)
+    shape = tables["drop_env/DropShape-v2"]
+    ref = data["drop_env/DropShape-v2"]
+    assert shape["reward_threshold"] == ref["best_single_constant"]["mean"]
+    assert shape["policies"]["start-aware-oracle"]["returns"] == [ref["start_aware"]["per_seed"]]
+    assert shape["policies"]["best-constant"]["seeds"] == [[2_000_000 + k for k in range(data["seeds"])]]
+    assert len(shape["policies"]["per-target-oracle"]["seeds"][0]) == data["oracle_seeds"]
+    assert shape["seeds"]["episodes"] == data["oracle_seeds"]
+    polygon = tables["drop_env/DropPolygon-v2"]["policies"]["best-constant"]
+    assert polygon["constant"] == data["drop_env/DropPolygon-v2"]["targets"]["4"]["constant"]

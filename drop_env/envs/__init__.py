@@ -42,6 +42,9 @@ REWARD_THRESHOLDS = {
     "drop_env/DropPolygon-v1": 73.0974814936597,
     "drop_env/DropLocking-v1": 125.5373089442821,
     "drop_env/DropShape-v1": 66.64933023494383,
+    "drop_env/DropPolygon-v2": 60.567449370215975,
+    "drop_env/DropLocking-v2": 81.99649820444174,
+    "drop_env/DropShape-v2": 170.27319653267887,
 }
 for _id, (_entry, _vector, _steps) in _IDS.items():
     if _id not in registry:  # importing twice (e.g. reload) must not warn
