@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .network.network import Network
+from .physics.modes import lobe_amplitudes, ring_coefficients
 
 
 def radii(positions) -> np.ndarray:
@@ -58,20 +59,12 @@ def polygon_modes(positions, network: Network, layer: int, reference=None) -> Po
         raise ValueError(f"layer={layer} must be a ring, 1..{len(network.layers) - 1}")
     sl = network.layer_slices[layer]
     p = np.asarray(positions)[..., sl, :]
-    r = radii(p)
-    ref = r.mean(axis=-1, keepdims=True) if reference is None else np.asarray(reference)
-    dev = r - ref
     n = network.layers[layer]
+    if reference is None:  # the layer's instantaneous mean radius
+        reference = radii(p).mean(axis=-1, keepdims=True)
+    c, _ = ring_coefficients(p, np.asarray(reference))
     lobes = np.arange(1, n // 2 + 1)
-    # e^{-ikθ} as powers of the unit phasor (x - iy)/r: products instead of complex
-    # exponentials, which made this the costliest part of an env step, and all of them
-    # in one cumulative product (one call, not one per lobe count).
-    phasor = (p[..., 0] - 1j * p[..., 1]) / np.where(r > 0, r, 1.0)
-    powers = np.cumprod(np.broadcast_to(phasor[..., None], phasor.shape + (len(lobes),)), axis=-1)
-    c = (dev[..., None, :] @ powers)[..., 0, :] / n
-    amp = 2.0 * np.abs(c)
-    if n % 2 == 0:
-        amp[..., -1] *= 0.5  # the Nyquist lobe count n/2 has no conjugate partner
+    amp = lobe_amplitudes(c, n)
     return PolygonModes(lobes, amp, -np.angle(c))
 
 

@@ -6,7 +6,7 @@ deviation of mass i from its reference radius:
 
 - ``power`` (B, K): Σ_t A_k(t)², the lobe powers, A_k = 2 |c_k| (|c_k| at the Nyquist
   count n/2), c_k = (1/n) Σ_i d_i e^{−ikθ_i} with θ_i the mass's actual angle
-  (:func:`drop_env.observables.polygon_modes`);
+  (:mod:`drop_env.physics.modes`, as :func:`drop_env.observables.polygon_modes`);
 - ``power_sin``, ``power_cos`` (B, K): Σ_t sin φ_t A_k(t)², Σ_t cos φ_t A_k(t)², and
   ``basis`` (B, 5): Σ_t sin φ_t, Σ_t cos φ_t, Σ_t sin² φ_t, Σ_t sin φ_t cos φ_t,
   Σ_t cos² φ_t, with ``turned`` (B,): Σ over consecutive samples of (φ_t − φ_{t−1}) mod
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..observables import polygon_modes, radii
+from ..physics.modes import lobe_amplitudes, ring_coefficients
 
 TWO_PI = 2.0 * np.pi
 BASIS_SUMS = 5  # Σ sin, Σ cos, Σ sin², Σ sin cos, Σ cos²
@@ -94,7 +94,8 @@ class RingReading:
         sums = sum_views(flat, K, w, n_strobes)
         sums["n_strobes"] = np.zeros(B, np.int64)
         if w:
-            sums["last_r"][:] = radii(positions[:, self.masses.astype(np.int64)])
+            start = positions[:, self.masses.astype(np.int64)]
+            sums["last_r"][:] = np.hypot(start[..., 0], start[..., 1])
         sums["last_phase"][:] = phase
         return sums
 
@@ -108,14 +109,14 @@ class RingReading:
     def reduce_samples(self, sums: dict, positions: np.ndarray, phases: np.ndarray) -> None:
         """Add the samples ``positions`` (B, T, N, 2) and ``phases`` (B, T) to ``sums``
         (from :meth:`buffers`) in place: the numpy reference of the kernel's accumulation."""
-        amp = polygon_modes(positions, self.network, self.ring, reference=self.reference).amplitude[..., :self.lobes]
+        c, r = ring_coefficients(positions[:, :, self.masses.astype(np.int64)], self.reference)  # r: (B, T, n)
+        amp = lobe_amplitudes(c, len(self.masses))[..., :self.lobes]
         for name, value in power_sums(amp**2, phases).items():
             sums[name] += value
         last_phase = sums["last_phase"].copy()
         sums["last_phase"][:] = phases[:, -1]
         if not self.strobes:
             return
-        r = radii(positions[:, :, self.masses.astype(np.int64)])  # (B, T, n)
         d = r - self.reference
         sums["dev_sum"] += d.sum(axis=1)
         sums["dev_sq"] += (d * d).sum(axis=1)
