@@ -36,18 +36,21 @@ def phase_parts(sums: dict, n_samples: int, floor: float) -> np.ndarray:
     from a reading's ``sums`` over ``n_samples`` samples: the least-squares coefficients
     of A_k² on (1, sin φ, cos φ), divided by the mean power plus ``floor``²; zero where
     the phase turned by less than half a cycle over the samples (a short interval, or a
-    member frozen by a blow-up)."""
-    S, C, SS, SC, CC = np.moveaxis(sums["basis"], -1, 0)
-    T = np.full(len(S), float(n_samples))
-    gram = np.stack([np.stack([T, S, C], -1), np.stack([S, SS, SC], -1), np.stack([C, SC, CC], -1)], axis=1)
+    member frozen by a blow-up, whose Gram matrix is nearly singular).
+
+    The 3 × 3 normal equations are solved by Cramer's rule, written out: the Gram matrix
+    G = [[T, S, C], [S, SS, SC], [C, SC, CC]] is symmetric, and the two coefficients need
+    only the cofactors of its last two rows."""
+    S, C, SS, SC, CC = sums["basis"].T
+    T = float(n_samples)
+    c01, c02 = C * SC - S * CC, S * SC - C * SS
+    c11, c12, c22 = T * CC - C * C, S * C - T * SC, T * SS - S * S
+    det = T * (SS * CC - SC * SC) + S * c01 + C * c02
     turns = sums["turned"] >= MIN_TURN
-    # A member whose phase does not turn has a (nearly) singular Gram matrix: it gets the
-    # identity (and zeros below), so the batched solve stays finite.
-    gram[~turns] = np.eye(3)
-    rhs = np.stack([sums["power"], sums["power_sin"], sums["power_cos"]], axis=1)  # (B, 3, K)
-    parts = np.linalg.solve(gram, rhs)[:, 1:] / (sums["power"][:, None, :] / n_samples + floor**2)
-    parts[~turns] = 0.0
-    return parts
+    P, Ps, Pc = sums["power"], sums["power_sin"], sums["power_cos"]
+    scale = (turns / np.where(turns, det, 1.0))[:, None] / (P / n_samples + floor**2)
+    return np.stack([(c01[:, None] * P + c11[:, None] * Ps + c12[:, None] * Pc) * scale,
+                     (c02[:, None] * P + c12[:, None] * Ps + c22[:, None] * Pc) * scale], axis=1)
 
 
 def polygon_reading(sums: dict, n_samples: int, deform_floor: float, with_phases: bool = False) -> dict:
