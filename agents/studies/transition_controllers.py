@@ -1,0 +1,152 @@
+"""The controllers of the transition map, by name, and the episodes they run.
+
+A controller steers one pair (from, to): the drop starts held in ``from`` lobes (or round)
+and the task rewards ``to``'s share. Each entry of :data:`CONTROLLERS` says what its policy
+is made of for a pair (``inputs``: plain data, part of the cached run's key) and which
+builder of :data:`POLICIES` makes the policy from it, inside the run (so that a run
+pickles to another process). Two controllers that reduce to the same policy for a pair
+(from the round drop the best constant from rest is the searched one) share their runs.
+
+- ``best-constant``: ``to``'s best constant from rest, the map's cell of the best reward
+  per step from the relaxed start (:func:`drop_env.envs.references.transition_map`).
+- ``searched-constant``: the map's cell of the best reward per step from the ``from``
+  state (references' start-aware constant).
+- ``quench``: :class:`agents.policies.quench.QuenchController` on ``to``'s best constant
+  from rest: where it does not take, the forcing is switched off and re-entered.
+- ``cmaes``: the best piecewise-constant schedule CMA-ES finds on episodes that start
+  from ``from`` (:func:`agents.policies.openloop.optimise`, started from the searched
+  constant); it needs its search first (``search=True``).
+- ``planner``: ``Planner`` of :mod:`agents.policies.planner` with its defaults, imported
+  only when asked for; where that module is absent the controller is skipped
+  (:func:`unavailable` says why).
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+PLANNER_MODULE, PLANNER_CLASS = "agents.policies.planner", "Planner"
+
+
+@dataclass(frozen=True)
+class Controller:
+    """``label`` names it in the docs; ``policy`` is its builder in :data:`POLICIES`;
+    ``inputs(pair, tables)`` the data its policy is built from (``tables``: the map's
+    constants and the searches' schedules, :func:`agents.studies.transitions.tables`);
+    ``search``: whether it needs the CMA-ES search of the pair first."""
+
+    name: str
+    label: str
+    policy: str
+    inputs: Callable[[tuple, dict], dict]
+    search: bool = False
+
+
+def _from_rest(pair, tables) -> dict:
+    return {"action": tables["from_rest"][pair[1]]}
+
+
+def _searched(pair, tables) -> dict:
+    return {"action": tables["searched"][pair]}
+
+
+def _schedule(pair, tables) -> dict:
+    return dict(tables["schedules"][pair])
+
+
+def _nothing(pair, tables) -> dict:
+    return {}
+
+
+CONTROLLERS = {c.name: c for c in (
+    Controller("best-constant", "(i) the target's best constant from rest", "constant", _from_rest),
+    Controller("searched-constant", "(ii) the best constant searched from the start", "constant", _searched),
+    Controller("quench", "(iii) quench and re-enter the best constant from rest", "quench", _from_rest),
+    Controller("cmaes", "(iv) the best CMA-ES schedule from the start", "schedule", _schedule, search=True),
+    Controller("planner", "(v) the sampling planner", "planner", _nothing),
+)}
+
+
+def constant_policy(inputs):
+    from agents.policies.schedule import SchedulePolicy
+
+    return SchedulePolicy.constant(inputs["action"])
+
+
+def quench_policy(inputs):
+    from agents.policies.quench import QuenchController
+
+    # DropPolygon-v2 announces no target in its observation: the controller's one row (-1)
+    return QuenchController({-1: tuple(inputs["action"])})
+
+
+def schedule_policy(inputs):
+    from agents.policies.schedule import SchedulePolicy
+
+    return SchedulePolicy(np.asarray(inputs["table"], np.float32)[None, None], (), int(inputs["segment_steps"]),
+                          name="open-loop-cma")
+
+
+def planner_policy(inputs):
+    return getattr(importlib.import_module(PLANNER_MODULE), PLANNER_CLASS)()
+
+
+POLICIES = {"constant": constant_policy, "quench": quench_policy, "schedule": schedule_policy,
+            "planner": planner_policy}
+
+
+def unavailable(name: str) -> str | None:
+    """Why controller ``name`` cannot run here (None: it can). Only the planner can be
+    missing: its module is imported here, the first time it is asked for."""
+    if CONTROLLERS[name].policy != "planner":
+        return None
+    try:
+        module = importlib.import_module(PLANNER_MODULE)
+    except ModuleNotFoundError as err:
+        if err.name != PLANNER_MODULE:  # the planner is there but something it imports is not
+            raise
+        return f"{PLANNER_MODULE.replace('.', '/')}.py is not in this checkout"
+    if not hasattr(module, PLANNER_CLASS):
+        return f"{PLANNER_MODULE} has no {PLANNER_CLASS}"
+    return None
+
+
+def parse_controllers(text: str) -> list[str]:
+    """The controllers of ``--controllers`` (comma-separated names), in the order given;
+    a ValueError names an unknown one and the known ones."""
+    names = [n.strip() for n in str(text).split(",") if n.strip()]
+    if not names:
+        raise ValueError(f"--controllers {text!r} names no controller; give some of {','.join(CONTROLLERS)}")
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if unknown:
+        raise ValueError(f"--controllers: unknown controller(s) {', '.join(unknown)}; use some of "
+                         f"{','.join(CONTROLLERS)}")
+    return list(dict.fromkeys(names))
+
+
+def episode_run(env_id: str, env_kwargs: dict, policy: str, inputs: dict, seed: int) -> dict:
+    """One episode of the policy ``POLICIES[policy](inputs)`` from ``seed`` (a chunk of
+    :func:`drop_env.analysis.chunks.run_chunks`): per step the target's share and the
+    simulated time (NaN after a blow-up), the return and whether it blew up."""
+    from agents.evaluation.rollouts import run_episodes
+
+    ep = run_episodes(env_id, POLICIES[policy](inputs), 1, [int(seed)], env_kwargs, trace=True)
+    return {"score": ep.trace["score"][0], "time": ep.trace["time"][0], "returns": ep.returns,
+            "blew_up": ep.blew_up}
+
+
+def search_run(env_id: str, env_kwargs: dict, action, budget: dict, seed: int) -> dict:
+    """The CMA-ES search of one pair (a chunk): the best schedule's actions (segments, 2)
+    and steps per segment, its and the start's mean return on the training episodes and
+    per generation the best and mean fitness and sigma."""
+    from agents.policies.openloop import optimise
+    from agents.policies.schedule import SchedulePolicy
+
+    r = optimise(env_id, SchedulePolicy.constant(action), env_kwargs=env_kwargs, seed=int(seed), **budget)
+    history = np.array([[h["best"], h["mean"], h["sigma"]] for h in r.history], float).reshape(-1, 3)
+    return {"table": r.policy.table[0, 0], "segment_steps": np.array(r.policy.segment_steps),
+            "best_return": np.array(r.best_return), "start_return": np.array(r.start_return), "history": history,
+            "evaluations": np.array(r.evaluations)}
