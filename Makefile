@@ -20,7 +20,8 @@ e = gym.make("drop_env/DropPolygon-v1"); e.reset(seed=0); e.step(e.action_space.
 v = gym.make_vec("drop_env/DropPolygon-v1", num_envs=64, vectorization_mode="vector_entry_point"); \
 v.reset(seed=0); v.step(v.action_space.sample())
 
-.PHONY: install install-dev train simulate test bench docs docs-baselines docs-environments docs-reproduction clean
+.PHONY: install install-dev train simulate test bench docs docs-baselines docs-environments docs-reproduction \
+	docs-transitions clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -54,7 +55,7 @@ bench: install
 
 # The docs the code writes, each regenerated on purpose by the one command that writes it
 # into docs/ (the runs behind them are cached under runs/, so a rerun redoes what is missing).
-docs: docs-baselines docs-environments docs-reproduction
+docs: docs-baselines docs-environments docs-reproduction docs-transitions
 
 docs-baselines: install
 	$(BIN)/python -m agents.results --set v1 --out docs
@@ -65,6 +66,10 @@ docs-environments: install
 
 docs-reproduction: install
 	$(BIN)/python -m drop_env reproduce --out docs
+
+# its chunks (the map, the CMA-ES searches, every episode) are cached outside docs/
+docs-transitions: install
+	$(BIN)/python -m agents.transitions --seeds 8 --out docs --cache runs/transitions/cache
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

@@ -2,7 +2,8 @@
 checks of user input, importing nothing of the project) → network → physics → scene → kernels →
 observables → render → analysis → envs → cli; then agents' four rooms, evaluation →
 policies → training → studies, the agents commands on top of them (``python -m
-agents.evaluate``, ``agents.results``, ``agents.search``) and train.py above all.
+agents.evaluate``, ``agents.results``, ``agents.search``, ``agents.transitions``) and train.py
+above all.
 
 Every import of every module counts, those inside functions too (a lazy import is still a
 dependency), and so does every process a module starts: a ``"-m", "module"`` pair in a
@@ -35,7 +36,7 @@ LAYERS = {
     "agents.policies": 10,
     "agents.training": 11,
     "agents.studies": 12,
-    "agents": 13,  # the commands: agents.evaluate, agents.results, agents.search
+    "agents": 13,  # the commands: agents.evaluate, agents.results, agents.search, agents.transitions
     "train": 14,
 }
 SCRIPT_PATH = re.compile(r"[\w./-]+\.py")

@@ -23,6 +23,8 @@ pickles to another process). Two controllers that reduce to the same policy for 
 from __future__ import annotations
 
 import importlib
+import os
+import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -127,10 +129,25 @@ def parse_controllers(text: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def timed(compute, *args) -> dict:
+    """``compute(*args)``'s arrays, and what it cost: ``seconds`` (the process's CPU time),
+    ``wall`` (elapsed seconds) and the machine's ``load`` (1-minute load average) when it started, kept with the chunk so that
+    a report read back from the cache still says what its runs cost."""
+    t0, w0, load = time.process_time(), time.perf_counter(), os.getloadavg()[0]
+    out = compute(*args)
+    return {**out, "seconds": np.array(time.process_time() - t0), "wall": np.array(time.perf_counter() - w0),
+            "load": np.array(load)}
+
+
 def episode_run(env_id: str, env_kwargs: dict, policy: str, inputs: dict, seed: int) -> dict:
     """One episode of the policy ``POLICIES[policy](inputs)`` from ``seed`` (a chunk of
     :func:`drop_env.analysis.chunks.run_chunks`): per step the target's share and the
-    simulated time (NaN after a blow-up), the return and whether it blew up."""
+    simulated time (NaN after a blow-up), the return and whether it blew up, and its cost
+    (:func:`timed`)."""
+    return timed(_episode, env_id, env_kwargs, policy, inputs, seed)
+
+
+def _episode(env_id, env_kwargs, policy, inputs, seed) -> dict:
     from agents.evaluation.rollouts import run_episodes
 
     ep = run_episodes(env_id, POLICIES[policy](inputs), 1, [int(seed)], env_kwargs, trace=True)
@@ -141,7 +158,11 @@ def episode_run(env_id: str, env_kwargs: dict, policy: str, inputs: dict, seed: 
 def search_run(env_id: str, env_kwargs: dict, action, budget: dict, seed: int) -> dict:
     """The CMA-ES search of one pair (a chunk): the best schedule's actions (segments, 2)
     and steps per segment, its and the start's mean return on the training episodes and
-    per generation the best and mean fitness and sigma."""
+    per generation the best and mean fitness and sigma, and its cost (:func:`timed`)."""
+    return timed(_search, env_id, env_kwargs, action, budget, seed)
+
+
+def _search(env_id, env_kwargs, action, budget, seed) -> dict:
     from agents.policies.openloop import optimise
     from agents.policies.schedule import SchedulePolicy
 

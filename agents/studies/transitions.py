@@ -27,7 +27,7 @@ from drop_env.analysis.chunks import Chunk, chunk_key, run_chunks
 from drop_env.envs import references, v1, v2
 
 from agents.evaluation.time_to_target import quantile, segments, summarize
-from agents.studies.transition_controllers import CONTROLLERS, episode_run, search_run
+from agents.studies.transition_controllers import CONTROLLERS, episode_run, search_run, timed
 
 ENV_ID = references.POLYGON
 RELAXED = 0  # the round drop's "lobe count", as env info's start_lobes
@@ -55,7 +55,7 @@ class Settings:
     segments: int = 8
     popsize: int = 8
     episodes: int = 4
-    generations: int = 15
+    generations: int = 12
     sigma0: float = 0.3
 
     def __post_init__(self):
@@ -122,7 +122,11 @@ def map_run(grid, map_seeds: int, steps: int, cache, pool: str | None) -> dict:
     """The constant-forcing map from every start (references.transition_map, its own
     chunks under ``cache``), reduced to what the pairs read: per start and lobe count the
     best cell, its reward per step, whether some cell holds the count and the best
-    last-quarter share."""
+    last-quarter share; and its cost (:func:`~agents.studies.transition_controllers.timed`)."""
+    return timed(_map, grid, map_seeds, steps, cache, pool)
+
+
+def _map(grid, map_seeds, steps, cache, pool) -> dict:
     pool_kw = {} if pool is None else {"cache_dir": pool}
     m = references.transition_map(references.grid_actions(*grid), map_seeds, steps, cache, pool_kw)
     rows = np.arange(len(references.STARTS))[:, None]
@@ -263,6 +267,16 @@ def _read(chunks: list, cache) -> list:
     return run_chunks(chunks, cache_dir=cache, progress=False)
 
 
+def _cost(tmap: dict, searches: list, episodes: list) -> dict:
+    """CPU seconds the chunks took when they were computed (whenever that was: read back
+    from the cache, they still say) and the load averages they ran at."""
+    parts = {"map": [tmap], "searches": searches, "episodes": episodes}
+    loads = [float(c["load"]) for c in [tmap] + searches + episodes]
+    return {**{k: round(sum(float(c["seconds"]) for c in v), 1) for k, v in parts.items()},
+            "wall": round(sum(float(c["wall"]) for v in parts.values() for c in v), 1),
+            "load": [round(min(loads), 2), round(max(loads), 2)]}
+
+
 def run(settings: Settings, pairs, controllers: list[str], cache=None, pool: str | None = None,
         executor: str = "local", address: str | None = None, progress: bool = True, log=print) -> dict:
     """The map for ``pairs`` and ``controllers`` (names of CONTROLLERS that can run):
@@ -331,4 +345,5 @@ def run(settings: Settings, pairs, controllers: list[str], cache=None, pool: str
             "map": {"grid": list(settings.grid), "map_seeds": settings.map_seeds,
                     "blow_ups": {s: float(b) for s, b in zip(references.STARTS, tmap["blew_up"])}},
             "estimate": estimate, "seconds": round(time.perf_counter() - t0, 1),
+            "cost": _cost(tmap, list(searches.values()), list(done.values())),
             "machine": {"cpus": os.cpu_count(), "load_at_start": load0, "load_at_end": os.getloadavg()[0]}}

@@ -125,7 +125,7 @@ def markdown(result: dict, command: str) -> str:
     results = result["results"]
     kinds = {name: _kind(e, names) for name, e in results.items()}
     by_kind = {k: [n for n, v in kinds.items() if v == k] for k in ("constant", "schedule", "feedback", "none")}
-    m = result["machine"]
+    m, cost = result["machine"], result["cost"]
     out = [
         "# Transitions between held shapes",
         "",
@@ -221,10 +221,12 @@ def markdown(result: dict, command: str) -> str:
         "",
         f"Episodes that folded or blew up (all controllers): {', '.join(folded) or 'none'}.",
         "",
-        f"The run took {result['seconds']:.0f} s on {m['cpus']} CPU cores of {platform.processor() or platform.machine()} "
-        f"(load average {m['load_at_start']:.1f} at the start, {m['load_at_end']:.1f} at the end; shared), "
-        f"the estimate printed first {result['estimate']['seconds']:.0f} s for "
-        f"{result['estimate']['member_substeps'] / 1e6:.0f} M member-substeps. Every episode and search is a "
+        f"CPU time of the chunks when they were computed: map {cost['map']:.0f} s, CMA-ES searches "
+        f"{cost['searches']:.0f} s, episodes {cost['episodes']:.0f} s, "
+        f"{cost['map'] + cost['searches'] + cost['episodes']:.0f} s in all ({cost['wall']:.0f} s elapsed), "
+        f"on {m['cpus']} CPU cores of "
+        f"{platform.processor() or platform.machine()} shared with other jobs (load average "
+        f"{cost['load'][0]:.1f}–{cost['load'][1]:.1f} as they started). Every map cell, search and episode is a "
         "cached chunk: a rerun reads them back and computes nothing.",
         "",
     ]
