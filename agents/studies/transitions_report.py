@@ -103,6 +103,26 @@ def _kind(entry: dict, controllers: list[str]) -> str:
     return "none"
 
 
+def _gains(results: dict, names: list[str]) -> list[str]:
+    """Lines naming the pairs one controller reaches and another does not: what searching
+    the constant from the start, quenching, and a schedule add to the constant from rest."""
+    steps = [("searched-constant", "best-constant", "the constant searched from the start builds, the one "
+              "from rest does not"),
+             ("best-constant", "searched-constant", "the constant from rest builds, the searched one does not "
+              "(the map's cell is the best mean reward per step, not the surest build)"),
+             ("quench", "best-constant", "quench and re-enter builds, holding the constant from rest does not"),
+             ("best-constant", "quench", "holding the constant from rest builds, quench and re-enter does not"),
+             ("cmaes", "searched-constant", "the CMA-ES schedule builds, the searched constant it started from "
+              "does not"),
+             ("searched-constant", "cmaes", "the searched constant builds, the CMA-ES schedule does not")]
+    out = []
+    for win, lose, what in steps:
+        if win in names and lose in names:
+            pairs = [n for n, e in results.items() if e[win]["reached"] and not e[lose]["reached"]]
+            out.append(f"- {what}: {', '.join(pairs) if pairs else 'no pair'}.")
+    return out
+
+
 def _matrix(result: dict, controller: str) -> str:
     froms, tos = _grid(result)
     lines = ["| from \\ to | " + " | ".join(str(t) for t in tos) + " |", "|---" * (len(tos) + 1) + "|"]
@@ -188,6 +208,10 @@ def markdown(result: dict, command: str) -> str:
         f"| only an open-loop schedule ((iv), not a constant) | {', '.join(by_kind['schedule']) or '—'} |",
         f"| only feedback ((iii) or (v)) | {', '.join(by_kind['feedback']) or '—'} |",
         f"| none of the controllers run | {', '.join(by_kind['none']) or '—'} |",
+        "",
+        "What each step up from (i) adds, pair by pair:",
+        "",
+        *_gains(results, names),
         "",
         "Per pair, whether the constant map says some constant holds the target over an episode's last "
         "quarter (share ≥ 0.5 there, the map's own seeds) against what the controllers do here:",
