@@ -69,8 +69,8 @@ def figure(result: dict, path: Path) -> Path:
                         continue
                     text = f"{r['built']}/{r['seeds']}" if i == 0 else \
                         ("—" if r["median_time"] is None else f"{r['median_time']:.0f}")
-                    ax.text(b, a, text, ha="center", va="center", fontsize=7,
-                            color="w" if (i == 0 and r["success_rate"] < 0.6) else "k")
+                    dark = r["success_rate"] < 0.6 if i == 0 else (r["median_time"] or 0) > 0.6 * horizon
+                    ax.text(b, a, text, ha="center", va="center", fontsize=7, color="w" if dark else "k")
             ax.set_xticks(range(len(tos)), [str(t) for t in tos])
             ax.set_yticks(range(len(froms)), [_label(f) for f in froms])
             if i == 0:
@@ -230,9 +230,12 @@ def markdown(result: dict, command: str) -> str:
     for c in names:
         out += [f"### {c}: {result['labels'][c]}", "", _matrix(result, c), ""]
     if "cmaes" in names:
+        searched = [e["cmaes_search"] for e in results.values() if "cmaes_search" in e]
+        better = sum(x["best_return"] > x["start_return"] for x in searched)
         out += ["### The CMA-ES searches", "",
-                "Mean return on the search's training episodes of the start (the searched constant) and of the "
-                "schedule found:", "",
+                f"On its own training episodes the search found a schedule better than its start (the searched "
+                f"constant) in {better} of {len(searched)} pairs; elsewhere no candidate of the budget beat the "
+                "constant, and the schedule is the constant. Mean return on the training episodes:", "",
                 "| pair | start | found |", "|---|---|---|"]
         for name, e in results.items():
             if "cmaes_search" in e:
