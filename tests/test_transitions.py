@@ -93,3 +93,12 @@ def test_an_absent_planner_is_skipped_with_a_line(monkeypatch):
     assert controllers.unavailable("planner") == "agents/policies/no_such_planner.py is not in this checkout"
     assert controllers.unavailable("quench") is None
     assert controllers.parse_controllers("quench,planner,quench") == ["quench", "planner"]
+
+
+@pytest.mark.slow
+def test_the_ray_executor_gives_the_local_results(first_run, tmp_path):
+    pytest.importorskip("ray")
+    _, local = first_run
+    assert cli.main(RUN + ["--out", str(tmp_path), "--executor", "ray"]) == 0
+    on_ray = json.loads((tmp_path / "data" / "transitions" / "transitions.json").read_text())
+    assert on_ray["results"] == local["results"] and on_ray["summary"] == local["summary"]
