@@ -36,9 +36,11 @@ TOS = v2.HELD_LOBES
 PAIRS = tuple((f, t) for f in FROMS for t in TOS if f != t)
 TEST_SEED, SEARCH_SEED = 3_000_000, 4_000_000  # apart from the map's (references.MAP_SEED) and each other
 SUBSTEPS = round(v1.CONTROL_INTERVAL / v1.DT)  # kernel substeps per env step
-# The cost model of the estimate printed first: member-substeps per second of a batched
-# run, and seconds per env step of a one-member env (its Python overhead dominates).
-BATCHED_RATE, SINGLE_STEP_SECONDS = 1.5e6, 2.0e-3
+# The cost model of the estimate printed first, in CPU time: member-substeps per CPU second
+# of a batched run and CPU seconds per env step of a one-member env (its Python overhead
+# dominates), as the full map's chunks took them on the shared 2-core dev machine
+# (docs/TRANSITIONS.md, its cost; an idle machine runs the batched part several times faster).
+BATCHED_RATE, SINGLE_STEP_SECONDS = 2.0e5, 2.0e-3
 # Part of every chunk's key: raise it when a chunk's computation changes.
 VERSION = 1
 
@@ -154,7 +156,7 @@ def tables(tmap: dict, searches: dict) -> dict:
 
 
 def _estimate(settings: Settings, map_cached: bool, searches_todo: int, episodes_todo: int) -> dict:
-    """Episodes, member-substeps and seconds of what is left to compute."""
+    """Episodes, member-substeps and CPU seconds of what is left to compute."""
     per_episode = settings.steps * SUBSTEPS
     map_eps = 0 if map_cached else len(references.STARTS) * settings.map_seeds * (
         settings.grid[0] * settings.grid[1] + len(v2.HELD_CONSTANTS))
@@ -308,8 +310,8 @@ def run(settings: Settings, pairs, controllers: list[str], cache=None, pool: str
         f"{'' if map_cached else ' at most'}: {estimate['map_episodes']} map episodes, {estimate['searches']} "
         f"CMA-ES searches ({estimate['search_episodes']} episodes), {estimate['single_episodes']} single episodes "
         f"= {estimate['member_substeps'] / 1e6:.0f} M member-substeps, about {estimate['seconds'] / 60:.1f} min "
-        f"(at {BATCHED_RATE / 1e6:g} M member-substeps/s batched, {SINGLE_STEP_SECONDS * 1e3:g} ms a "
-        "one-member step)")
+        f"of CPU time (at {BATCHED_RATE / 1e6:g} M member-substeps a CPU second batched, "
+        f"{SINGLE_STEP_SECONDS * 1e3:g} ms a one-member step)")
 
     tmap = run_chunks([map_chunk], cache_dir=cache, progress=False)[0]
     search_chunks = _search_chunks(pairs, controllers, settings, tables(tmap, {}), pool)
