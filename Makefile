@@ -74,7 +74,8 @@ docs-scores: install
 	mkdir -p docs/data/references && cp runs/refs/references.json docs/data/references/
 	$(BIN)/python -m agents.studies.scores --out docs/data/scores
 
-# its chunks (the map, the CMA-ES searches, every episode) are cached outside docs/
+# The transition map (docs/TRANSITIONS.md, docs/data/transitions); its chunks (the map, the
+# CMA-ES searches, every episode) are cached outside docs/
 docs-transitions: install
 	$(BIN)/python -m agents.transitions --seeds 8 --out docs --cache runs/transitions/cache
 
