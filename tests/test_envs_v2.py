@@ -517,3 +517,23 @@ def test_unknown_info_keys_are_refused():
         gym.make("drop_env/DropPolygon-v1", info_keys=("reward_task", "shares"))
     with pytest.raises(ValueError, match=r"^info_keys=\(1,\) must be None or a sequence of info key names"):
         gym.make("drop_env/DropPolygon-v1", info_keys=(1,))
+
+
+def test_max_slew_limits_how_far_the_applied_action_moves_in_a_step():
+    """From a′ at the bottom of its range the action +1 is reached in steps of max_slew;
+    the first step after a reset is applied as given; off by default; bad values refused."""
+    env = gym.make("drop_env/DropPolygon-v1", max_slew=0.25)
+    env.reset(seed=0)
+    (a_lo, a_hi), (f_lo, f_hi) = env.unwrapped.core.config.a_range, env.unwrapped.core.config.f_range
+    a_of = lambda u: a_lo + 0.5 * (u + 1.0) * (a_hi - a_lo)  # noqa: E731
+    seen = [env.step(np.array([-1.0, 0.5], np.float32))[4]["a"]]
+    seen += [env.step(np.array([1.0, 0.5], np.float32))[4]["a"] for _ in range(3)]
+    np.testing.assert_allclose(seen, [a_of(u) for u in (-1.0, -0.75, -0.5, -0.25)], rtol=1e-12)
+    env.reset(seed=1)
+    assert env.step(np.array([1.0, 0.5], np.float32))[4]["a"] == pytest.approx(a_hi)
+    free = gym.make("drop_env/DropPolygon-v1")
+    free.reset(seed=0)
+    free.step(np.array([-1.0, 0.5], np.float32))
+    assert free.step(np.array([1.0, 0.5], np.float32))[4]["a"] == pytest.approx(a_hi)
+    with pytest.raises(ValueError, match=r"^max_slew=0.0 must be a finite number in \(0, inf\); the most an action"):
+        gym.make("drop_env/DropPolygon-v1", max_slew=0.0)

@@ -82,6 +82,10 @@ class EnvConfig:
         impulse_rate, impulse_size: radial impulses per time unit (0: none) and the range
             (lo, hi) of their size, the rms velocity change of the free masses.
         render_size: (width, height) of rendered frames in pixels.
+        max_slew: None (off) or the most an action coordinate may move from the one applied
+            at the last step, in action units ([-1, 1] spans the range): a slew limit that
+            is part of the dynamics (the applied forcing is in the observation's tail and
+            ``info["a"]``, ``info["f"]``); the first step after a reset is applied as given.
         info_keys: None (every key of the step's info) or the names of the keys to keep
             (``core.info_names`` lists them all): a learner that reads few of them steps
             faster, since every vector step then builds fewer arrays and SB3 fewer per-env
@@ -120,6 +124,7 @@ class EnvConfig:
     impulse_rate: float = 0.0
     impulse_size: tuple[float, float] = (0.0, 0.0)
     render_size: tuple[int, int] = (400, 400)
+    max_slew: float | None = None
     info_keys: tuple[str, ...] | None = None
 
     def __post_init__(self):
@@ -190,6 +195,9 @@ class EnvConfig:
             raise ValueError(f"render_size={self.render_size!r} must be (width, height), e.g. (400, 400)") from None
         put("render_size", (integer("render_size[0]", w, low=1, hint="pixels, e.g. (400, 400)"),
                             integer("render_size[1]", h, low=1, hint="pixels, e.g. (400, 400)")))
+        if self.max_slew is not None:
+            put("max_slew", real("max_slew", self.max_slew, low=0.0, low_open=True,
+                                 hint="the most an action coordinate moves in a step, e.g. 0.1 (or None: off)"))
         if self.info_keys is not None:
             keys = (self.info_keys,) if isinstance(self.info_keys, str) else self.info_keys
             try:

@@ -61,6 +61,7 @@ class DropCore:
         self.a = np.zeros(batch)
         self.f = np.zeros(batch)
         self.elapsed = np.zeros(batch, np.int64)
+        self.applied = np.zeros((batch, 2))  # the actions applied at the last step, in [-1, 1] (for max_slew)
         self.start = parse_start(config.start, config.held_shapes)  # what a reset starts from by default
         self.start_lobes = np.zeros(batch, np.int64)  # the held shape each member started from (0: none)
         self._pool: HeldPool | None = None
@@ -177,6 +178,9 @@ class DropCore:
 
     def map_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """Check actions (B, 2), clip them to [-1, 1] and map them linearly to a′ and f′."""
+        return self._forcing(self._checked(actions))
+
+    def _checked(self, actions) -> np.ndarray:
         u = np.asarray(actions)
         if u.dtype.kind not in "iuf":
             raise TypeError(f"action {u.tolist()!r} has dtype {u.dtype}; give real numbers in [-1, 1] "
@@ -187,16 +191,29 @@ class DropCore:
             raise ValueError(f"action has shape {np.shape(actions)}; expected {want} (a′ and f′ in [-1, 1])")
         if not np.all(np.isfinite(u)):
             raise ValueError(f"action {np.asarray(actions).tolist()} is not finite; give numbers in [-1, 1]")
-        u = np.clip(u, -1.0, 1.0)
+        return np.clip(u, -1.0, 1.0)
+
+    def _forcing(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         (a_lo, a_hi), (f_lo, f_hi) = self.config.a_range, self.config.f_range
         return a_lo + 0.5 * (u[:, 0] + 1.0) * (a_hi - a_lo), f_lo + 0.5 * (u[:, 1] + 1.0) * (f_hi - f_lo)
+
+    def _slewed(self, u: np.ndarray) -> np.ndarray:
+        """With ``max_slew``, each action coordinate moved from the one applied at the last
+        step by at most ``max_slew`` (the first step after a reset is applied as given)."""
+        s = self.config.max_slew
+        if s is None:
+            return u
+        fresh = (self.elapsed == 0)[:, None]
+        u = np.where(fresh, u, np.clip(u, self.applied - s, self.applied + s))
+        self.applied = u.copy()
+        return u
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """Hold the actions for one control interval in ONE kernel call; returns the
         observations, rewards, terminations (blow-ups) and the info arrays of all B: new
         arrays each step, never views of the core's own, which later steps and resets change."""
         self.check_open()
-        a, f = self.map_actions(actions)
+        a, f = self._forcing(self._slewed(self._checked(actions)))
         was_alive = self.state.alive
         dyn = self.dynamics
         kicked = dyn.kick(self.state, self.elapsed + 1) if dyn.kicks else np.zeros(0, np.int64)

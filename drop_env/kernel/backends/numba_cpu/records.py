@@ -84,7 +84,7 @@ def read_ring(rd, m, b0, cur, l0, l1, phase):
         for c in range(c0, c1):
             x = cur[0, j, c - b0]
             y = cur[1, j, c - b0]
-            r = math.sqrt(x * x + y * y)
+            r = math.hypot(x, y)  # as the reference's radii: a ring at its reference radii deviates by exactly 0
             inv = 1.0 / r if r > 0 else 1.0
             # e^{-ikθ} as powers of the unit phasor (x - iy)/r, as the reference makes them
             sc[R, c] = r
