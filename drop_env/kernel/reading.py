@@ -17,7 +17,7 @@ deviation of mass i from its reference radius:
   interpolated linearly in φ, ``n_strobes`` (B,) of them.
 
 The numba kernel accumulates them as it stores a sample, so nothing of size T·N leaves
-it; :func:`reduce_samples` is their numpy reference, computed from recorded positions and
+it; :meth:`RingReading.reduce_samples` is their numpy reference, computed from recorded positions and
 phases, and what the other backends return.
 """
 from __future__ import annotations
@@ -37,18 +37,14 @@ BASIS_SUMS = 5  # Σ sin, Σ cos, Σ sin², Σ sin cos, Σ cos²
 # strobes, the deviation sums, their squares and the last sample's radii (w each) and
 # the strobes (S·w).
 def offsets(K: int, w: int, S: int) -> tuple[int, ...]:
-    """Where each sum of a row starts: power, power_sin, power_cos, basis, turned,
-    last_phase, dev_sum, dev_sq, last_r, strobes, and the row's width."""
+    """Where each sum of a member's column starts: power, power_sin, power_cos, basis,
+    turned, last_phase, dev_sum, dev_sq, last_r, strobes, and the column's height W."""
     power, power_sin, power_cos, basis = 0, K, 2 * K, 3 * K
     turned = basis + BASIS_SUMS
     last_phase = turned + 1
     dev_sum = last_phase + 1
     dev_sq, last_r, strobes = dev_sum + w, dev_sum + 2 * w, dev_sum + 3 * w
     return power, power_sin, power_cos, basis, turned, last_phase, dev_sum, dev_sq, last_r, strobes, strobes + S * w
-
-
-def flat_width(K: int, w: int, S: int) -> int:
-    return offsets(K, w, S)[-1]
 
 
 def sum_views(flat: np.ndarray, K: int, w: int, S: int) -> dict:
@@ -90,7 +86,7 @@ class RingReading:
         before the first, for the strobes and the turn): views of one (W, B) float array,
         ``"flat"``, that a kernel fills in one piece, and the strobe count ``"n_strobes"``."""
         K, w = self.lobes, len(self.masses) if self.strobes else 0
-        flat = np.zeros((flat_width(K, w, n_strobes), B))
+        flat = np.zeros((offsets(K, w, n_strobes)[-1], B))
         sums = sum_views(flat, K, w, n_strobes)
         sums["n_strobes"] = np.zeros(B, np.int64)
         if w:
