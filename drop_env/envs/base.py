@@ -155,6 +155,18 @@ class DropEnv(gym.Env):
             self.render()
         return obs_row(obs, 0), float(reward[0]), bool(terminated[0]), False, _member_info(info, 0)
 
+    def snapshot(self):
+        """A copy of this env's exact state (:class:`drop_env.envs.snapshot.Snapshot`), for
+        ``restore`` here or into any env made with the same id and keyword arguments."""
+        return self.core.snapshot(0)
+
+    def restore(self, snap) -> None:
+        """Continue from ``snap`` (of this env's id and keyword arguments, else ValueError):
+        the next steps give what the snapshot's env gave after it. Wrappers' counters
+        (TimeLimit's) are not part of it."""
+        self.core.restore(snap, 0)
+        self._np_random = self.core.rngs[0]  # a later reset() continues the restored RNG, as it would have
+
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() was called without a render_mode; make the env with render_mode='rgb_array'")
@@ -321,6 +333,20 @@ class DropVectorEnv(VectorEnv):
             reset[index] = True
         self._ended = done.copy()
         return obs, reward, terminated, truncated, {**_masked(info, has_info), **extra, **self._reset_info(reset)}
+
+    def snapshot(self, index):
+        """A copy of the exact state of members ``index`` (an int, indices or a boolean
+        mask): :class:`drop_env.envs.snapshot.Snapshot`, for ``restore``."""
+        return self.core.snapshot(index)
+
+    def restore(self, snap, index, source=None) -> None:
+        """Members ``index`` become copies of the snapshot's members ``source`` (default: in
+        order, or its one member into every member of ``index``); the snapshot must come from
+        an env of the same id and keyword arguments (else ValueError). The restored members
+        continue their episodes: their next step is the one the snapshot's member took next,
+        whatever autoreset was pending here."""
+        self.core.restore(snap, index, source)
+        self._ended[index] = False
 
     def render(self):
         if self.render_mode is None:

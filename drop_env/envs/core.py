@@ -19,7 +19,9 @@ from ..kernel import build_kernel
 from ..physics.state import State
 from ..checks import integer
 from .config import EnvConfig
+from . import snapshot as cloning
 from .dynamics import Dynamics
+from .snapshot import Snapshot
 from .starts import RANDOM, RELAXED, HeldPool, build_pool, parse_start
 
 OBS_CLIP = 1.0e6  # finite bound of every observation entry (a frozen blown-up member can be large)
@@ -38,6 +40,7 @@ class DropCore:
         self.kernel = build_kernel(config.scene, backend=config.backend)
         self.network = net = self.kernel.network
         self.equilibrium = np.array(self.kernel.start_positions)  # relaxing is costly: once
+        self.task_spec = task  # the task's settings: with the config, what a snapshot must match
         self.task = task.bind(net, self.equilibrium, config)
         eq_r = radii(self.equilibrium)
         self._ring_layers = list(range(1, len(net.layers)))
@@ -72,6 +75,16 @@ class DropCore:
     def check_open(self) -> None:
         if self.closed:
             raise ClosedEnvironmentError("this drop environment was closed; make a new one to step or reset it")
+
+    # -- cloning members (:mod:`drop_env.envs.snapshot`) --------------------------------
+    def snapshot(self, index) -> "Snapshot":
+        """A copy of the exact state of members ``index`` (an int, indices or a mask)."""
+        return cloning.snapshot(self, index)
+
+    def restore(self, snap: "Snapshot", index, source=None) -> None:
+        """Members ``index`` become the snapshot's members ``source`` (default: in order,
+        or its one member into all of ``index``); a snapshot of another configuration raises."""
+        cloning.restore(self, snap, index, source)
 
     # -- observation ------------------------------------------------------------------
     def _obs_size(self) -> int:
