@@ -122,6 +122,17 @@ def _members(core, index) -> np.ndarray:
     return out
 
 
+def _copy(value):
+    """A deep copy; of a numpy Generator, its bit generator's state in a fresh one (a
+    third of deepcopy's time: a planner restores hundreds per decision)."""
+    if type(value) is np.random.Generator:
+        bits = value.bit_generator
+        fresh = type(bits)()
+        fresh.state = bits.state
+        return np.random.Generator(fresh)
+    return copy.deepcopy(value)
+
+
 def snapshot(core, index) -> Snapshot:
     """Copies of the per-member data of members ``index`` of ``core``."""
     core.check_open()
@@ -129,7 +140,7 @@ def snapshot(core, index) -> Snapshot:
     arrays, objects = {}, {}
     for path, value in member_data(core).items():
         if isinstance(value, list):
-            objects[path] = tuple(copy.deepcopy([value[i] for i in rows]))
+            objects[path] = tuple(_copy(value[i]) for i in rows)
         else:
             kept = value[rows].copy()
             kept.flags.writeable = False
@@ -187,4 +198,4 @@ def restore(core, snap: Snapshot, index, source=None) -> None:
     for path, kept in snap.objects.items():
         target = data[path]
         for i, s in zip(rows, source):
-            target[i] = copy.deepcopy(kept[s])
+            target[i] = _copy(kept[s])
