@@ -11,9 +11,8 @@ blows up keeps its penalty and earns nothing after it; steps past the controlled
 episode's time limit do not count). The method samples around a mean, keeps the best
 ``elite`` fraction, refits mean and spread and repeats ``iterations`` times; the best
 schedule seen is applied for its first piece, and the next decision starts from that
-schedule shifted by one piece. The model is the env itself, so the return a schedule
-was predicted is the return the env gives when nothing in the horizon is left to chance
-the clone does not share (it shares the RNGs: nothing is).
+schedule shifted by one piece. The model is the env itself, its RNGs included, so with
+k = H the return predicted for the schedule applied is the return the env then gives.
 
 ``decision_seconds`` and ``member_steps`` count what each decision cost.
 """

@@ -1,7 +1,7 @@
 """What a policy is, to everything in agents: a batch of n episodes acted on at once.
 
 Every baseline here, a trained run (:class:`agents.training.trained_policy.TrainedPolicy`)
-and a planner to come follow it; the episode loop (:func:`drop_env.envs.rollout.run`,
+and the planner (:class:`agents.policies.planner.CEMPlanner`, which needs ``env``) follow it; the episode loop (:func:`drop_env.envs.rollout.run`,
 under :func:`agents.evaluation.rollouts.run_episodes`) calls ``start`` once after the
 reset and ``act`` every step.
 """

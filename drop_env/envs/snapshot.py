@@ -91,14 +91,17 @@ def leaves(core) -> dict[Path, object]:
     return out
 
 
+def _length(value) -> int | None:
+    """A leaf's first-axis length (None: a 0-d array has none)."""
+    return len(value) if isinstance(value, list) or value.ndim else None
+
+
 def _probe(core) -> dict[Path, int]:
     """The lengths of the leaves of a core of ``core``'s configuration with another batch."""
     lengths = _probe_lengths.get(core)
     if lengths is None:
-        from .core import DropCore
-
-        probe = DropCore(core.config, core.task_spec, 2 if core.batch == 1 else 1)
-        lengths = {p: len(v) for p, v in leaves(probe).items()}
+        probe = type(core)(core.config, core.task_spec, 2 if core.batch == 1 else 1)
+        lengths = {p: _length(v) for p, v in leaves(probe).items()}
         probe.close()
         _probe_lengths[core] = lengths
     return lengths
@@ -108,8 +111,7 @@ def member_data(core) -> dict[Path, object]:
     """The per-member arrays and lists of ``core``, by path: first axis (length) the batch,
     where a core of the same configuration with another batch has another length."""
     probe = _probe(core)
-    return {p: v for p, v in leaves(core).items()
-            if len(v) == core.batch and (isinstance(v, list) or v.ndim > 0) and probe.get(p) != core.batch}
+    return {p: v for p, v in leaves(core).items() if _length(v) == core.batch and probe.get(p) != core.batch}
 
 
 def _members(core, index) -> np.ndarray:
