@@ -15,7 +15,7 @@ target is reached, with their intervals (:mod:`agents.evaluation.time_to_target`
 
 Every episode is a JSON file under ``--out``/cache (:func:`agents.studies.cache.cached`):
 a rerun reads what is there and runs the rest, so a killed run resumes. The tables go to
-``--out``/planner_sweep.md (or planner_headline.md); the last line printed is JSON.
+``--out``/planner_sweep.md (or planner_headline-B…-H…-k….md); the last line printed is JSON.
 Episode s is seeded 3_000_000 + s.
 """
 from __future__ import annotations
@@ -246,7 +246,7 @@ def main(argv=None) -> None:
         table, summary = headline_table(planner, oracle)
         summary = {"setting": {"batch": setting[0], "horizon": setting[1], "every": setting[2],
                                "iterations": ITERATIONS}, **summary}
-        name = "planner_headline"
+        name = "planner_headline-B{}-H{}-k{}".format(*setting)
     else:
         chosen = settings(args.centre, args.batches, args.horizons, args.everies)
         steps = args.steps or SWEEP_STEPS
