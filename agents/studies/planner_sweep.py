@@ -80,10 +80,11 @@ def episode(env_id: str, policy: str, setting, seed: int, steps: int | None) -> 
     else:
         pol = SchedulePolicy.per_goal({g: tuple(float(x) for x in forcing_to_action(env_id, a, f))
                                        for g, (a, f) in ORACLE[env_id].items()})
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     ep = run_episodes(env_id, pol, 1, SEED0 + seed, kwargs, trace=True)
     out = {"return": float(ep.returns[0]), "steps": int(ep.lengths[0]), "blew_up": bool(ep.blew_up[0]),
-           "segments": segments(ep.trace), "episode_seconds": time.perf_counter() - t0}
+           "segments": segments(ep.trace), "episode_seconds": time.perf_counter() - t0,
+           "cpu_seconds": time.process_time() - cpu0}  # this process's, its kernel threads included
     if policy == "planner":
         d = np.asarray(pol.decision_seconds)
         out.update(decisions=len(d), decision_seconds=float(d.mean()), planning_seconds=float(d.sum()),
