@@ -120,3 +120,33 @@ def test_too_much_memory_one_line():
     assert planner.memory_estimate(env) > 10**9 * 2 * env.unwrapped.core.snapshot(0).nbytes
     with pytest.raises(ValueError, match="start\\(n, env\\)"):
         CEMPlanner().start(2, None)
+
+
+def test_sweep_is_cached_and_resumes(tmp_path, capsys):
+    import json
+
+    from agents.studies import planner_sweep
+
+    argv = ["--out", str(tmp_path), "--id", "drop_env/DropShape-v2", "--seeds", "1", "--steps", "3",
+            "--centre", "2", "2", "1", "--batches", "3", "--horizons", "1", "--everies", "2"]
+    planner_sweep.main(argv)
+    first = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    files = sorted((tmp_path / "cache").iterdir())
+    assert len(files) == 4  # the centre and one change of each knob
+    stamps = [f.stat().st_mtime_ns for f in files]
+    planner_sweep.main(argv)
+    again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert [f.stat().st_mtime_ns for f in files] == stamps  # read back, not run again
+    assert again["drop_env/DropShape-v2"] == first["drop_env/DropShape-v2"]
+    assert set(first["drop_env/DropShape-v2"]) == {"B2-H2-k1", "B3-H2-k1", "B2-H1-k1", "B2-H2-k2"}
+    assert (tmp_path / "planner_sweep.md").read_text().count("| DropShape-v2 |") == 4
+
+
+def test_sweep_bad_input_exits_2(tmp_path, capsys):
+    from agents.studies import planner_sweep
+
+    with pytest.raises(SystemExit) as e:
+        planner_sweep.main(["--out", str(tmp_path), "--seeds", "0"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "planner_sweep: --seeds=0 must be >= 1"
