@@ -129,6 +129,15 @@ def _check_normalize(normalize):
     return normalize
 
 
+def _check_env_and_policy(cfg) -> None:
+    """What every algorithm's block shares: its ``normalize`` options (made VecNormalize's),
+    and ``policy_kwargs`` and ``env_kwargs`` mappings."""
+    object.__setattr__(cfg, "normalize", _check_normalize(cfg.normalize))
+    for name in ("policy_kwargs", "env_kwargs"):
+        if not isinstance(getattr(cfg, name), dict):
+            raise ValueError(f"{name}={getattr(cfg, name)!r} must be a mapping")
+
+
 def _dict_policy(cfg, algo: str, observation_space):
     """``cfg`` as ``algo`` runs it on ``observation_space``: the algorithm's Dict policy
     for a Dict observation, with only its ``observation`` key normalised unless
@@ -185,10 +194,7 @@ class PPOConfig(_Block):
         if self.batch_size > self.n_steps * self.n_envs:
             raise ValueError(f"batch_size={self.batch_size} exceeds a rollout of n_steps * n_envs = "
                              f"{self.n_steps * self.n_envs}; lower batch_size or raise n_steps")
-        object.__setattr__(self, "normalize", _check_normalize(self.normalize))
-        for name in ("policy_kwargs", "env_kwargs"):
-            if not isinstance(getattr(self, name), dict):
-                raise ValueError(f"{name}={getattr(self, name)!r} must be a mapping")
+        _check_env_and_policy(self)
 
     @property
     def rollout_steps(self) -> int:
@@ -279,10 +285,7 @@ class OffPolicyConfig(_Block):
             object.__setattr__(self, "her", {**HER_DEFAULTS, **self.her})
         elif self.her is not False:
             raise ValueError(f"her={self.her!r} must be true, false or a mapping of HerReplayBuffer options")
-        object.__setattr__(self, "normalize", _check_normalize(self.normalize))
-        for name in ("policy_kwargs", "env_kwargs"):
-            if not isinstance(getattr(self, name), dict):
-                raise ValueError(f"{name}={getattr(self, name)!r} must be a mapping")
+        _check_env_and_policy(self)
 
     @property
     def rollout_steps(self) -> int:
