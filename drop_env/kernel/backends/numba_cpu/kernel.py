@@ -20,6 +20,7 @@ from ...front import Kernel
 from ...reading import offsets
 from .entries import entry_point
 from .layout import Batch, Call, Drive, Net, Records, Tableau
+from .records import SCRATCH_ROWS
 from .workspace import work_buffers
 
 
@@ -77,15 +78,19 @@ def _chunk_size(batch: int, threads: int, cap: int) -> int:
     return 1 if share < 4 else min(cap, share)
 
 
+# A call without a reading: arrays of no entries of the reading's kinds (one compiled
+# signature serves both), never written, so made once.
+_NO_READING = {"ring": np.zeros(0, np.uint64), "ref": np.zeros(0), "sums": np.zeros((0, 0)),
+               "n_strobes": np.zeros(0, np.int64), "offsets": np.zeros(11, np.int64), "scratch": np.zeros((0, 0))}
+
+
 def _ring_buffers(reading, sums) -> dict:
-    """The Records fields of a ring reading (with no reading, arrays of no entries of the
-    same kinds: one compiled signature serves both)."""
+    """The Records fields of a ring reading."""
     if reading is None:
-        return {"ring": np.zeros(0, np.uint64), "ref": np.zeros(0), "sums": np.zeros((0, 0)),
-                "n_strobes": np.zeros(0, np.int64), "dims": np.zeros(11, np.int64), "scratch": np.zeros((0, 0))}
+        return _NO_READING
     (_, B), K, w, S = sums["flat"].shape, reading.lobes, sums["dev_sum"].shape[1], sums["strobes"].shape[1]
     return {"ring": reading.masses, "ref": reading.reference, "sums": sums["flat"], "n_strobes": sums["n_strobes"],
-            "dims": np.array(offsets(K, w, S), np.int64), "scratch": np.empty((2 * K + 8, B))}
+            "offsets": np.array(offsets(K, w, S), np.int64), "scratch": np.empty((2 * K + SCRATCH_ROWS, B))}
 
 
 class _CompileNotice(event.Listener):

@@ -33,7 +33,7 @@ Call = namedtuple("Call", "n_steps dt forcing min_stretch max_growth every chunk
 # sum starts in a column (reading.offsets, 11 numbers), and scratch (2K + 8, B) for a
 # sample's coefficients and per-member factors: the members innermost everywhere, so that
 # the loops over a chunk's members vectorise.
-Records = namedtuple("Records", "positions velocities energy phase ring ref sums n_strobes dims scratch")
+Records = namedtuple("Records", "positions velocities energy phase ring ref sums n_strobes offsets scratch")
 # What a force pass writes besides the accelerations, per member: a′ sin φ, and with the
 # check the smallest spring stretch, the potential energy and the smallest element area;
 # and, for a single member, each spring's force, d·d and 1/Δ (4, E).

@@ -10,6 +10,8 @@ from numba import njit
 from .jit import INNER
 
 TWO_PI = 2.0 * math.pi
+# Scratch rows of a ring reading besides the 2K coefficients: d, ux, uy, pr, pi, r, sin φ, cos φ
+SCRATCH_ROWS = 8
 
 
 @njit(**INNER)
@@ -57,12 +59,12 @@ def store_lanes(records, m, b0, cur, l0, l1, energy, phase):
 def read_ring(rd, m, b0, cur, l0, l1, phase):
     """Add sample m of lanes l0..l1-1 of cur (members b0 + l, at forcing phases ``phase``)
     to the ring reading's sums (column b0 + l of ``rd.sums``, laid out at the offsets
-    ``rd.dims`` of :func:`drop_env.kernel.reading.offsets`): the numpy reference's
+    ``rd.offsets`` of :func:`drop_env.kernel.reading.offsets`): the numpy reference's
     :meth:`drop_env.kernel.reading.RingReading.reduce_samples`, one sample at a time.
     Every loop over members is innermost and runs over the chunk's contiguous members,
     so that it vectorises."""
     n = rd.ring.shape[0]
-    o = rd.dims  # where each sum starts in a column: drop_env.kernel.reading.offsets
+    o = rd.offsets  # where each sum starts in a column: drop_env.kernel.reading.offsets
     o_sin, o_cos, o_basis, o_turned, o_phase = o[1], o[2], o[3], o[4], o[5]
     o_dev, o_sq, o_last, o_strobes = o[6], o[7], o[8], o[9]
     K = o_sin
