@@ -6,8 +6,7 @@
 From the round drop and from each shape a constant holds (4, 5, 7, 8, 9, 10 lobes) to
 every other (36 pairs), on DropPolygon-v2 at nominal dynamics, by the controllers of
 :mod:`agents.studies.transition_controllers` (best-constant, searched-constant, quench,
-cmaes, planner; the planner is skipped, with a line saying so, where
-agents/policies/planner.py is absent). The estimate of the cost is printed first; every
+cmaes, planner). The estimate of the cost is printed first; every
 map, search and episode is a cached chunk (``--cache``, default ``--out``/cache), so a
 killed run continues where it stopped and a rerun computes nothing. With ``--out`` it
 writes ``DIR/data/transitions/transitions.json``, ``DIR/figures/transitions.png`` and
@@ -43,7 +42,7 @@ def main(argv=None) -> int:
     from drop_env.analysis.chunks import EXECUTORS
 
     from agents.studies import transitions as tr
-    from agents.studies.transition_controllers import CONTROLLERS, parse_controllers, unavailable
+    from agents.studies.transition_controllers import CONTROLLERS, parse_controllers
 
     d = tr.Settings()
     p = _Parser(prog=PROG, description=__doc__.split("\n")[0])
@@ -88,18 +87,11 @@ def main(argv=None) -> int:
                 raise ValueError(f"{flag} {path} is a file; give a folder")
     except ValueError as err:
         _fail(str(err))
-    controllers = []
-    for c in names:
-        why = unavailable(c)
-        if why is None:
-            controllers.append(c)
-        else:
-            print(f"transitions: {c} skipped: {why}", file=sys.stderr)
 
     with tempfile.TemporaryDirectory(prefix="drop-transitions-") as scratch:
         cache = args.cache or (args.out / "cache" if args.out is not None else Path(scratch))
         try:
-            result = tr.run(settings, pairs, controllers, cache=cache, pool=str(cache.resolve()),
+            result = tr.run(settings, pairs, names, cache=cache, pool=str(cache.resolve()),
                             executor=args.executor, address=args.address, progress=not args.no_progress,
                             log=lambda line: print(line, file=sys.stderr, flush=True))
         except ValueError as err:  # a cache that cannot be written, a Ray cluster that cannot be joined

@@ -88,10 +88,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, names, capsys, tmp_path):
     assert not any(tmp_path.iterdir())  # nothing written
 
 
-def test_an_absent_planner_is_skipped_with_a_line(monkeypatch):
-    monkeypatch.setattr(controllers, "PLANNER_MODULE", "agents.policies.no_such_planner")
-    assert controllers.unavailable("planner") == "agents/policies/no_such_planner.py is not in this checkout"
-    assert controllers.unavailable("quench") is None
+def test_controllers_are_parsed_in_order_once_each():
     assert controllers.parse_controllers("quench,planner,quench") == ["quench", "planner"]
 
 

@@ -16,13 +16,12 @@ pickles to another process). Two controllers that reduce to the same policy for 
 - ``cmaes``: the best piecewise-constant schedule CMA-ES finds on episodes that start
   from ``from`` (:func:`agents.policies.openloop.optimise`, started from the searched
   constant); it needs its search first (``search=True``).
-- ``planner``: ``Planner`` of :mod:`agents.policies.planner` with its defaults, imported
-  only when asked for; where that module is absent the controller is skipped
-  (:func:`unavailable` says why).
+- ``planner``: :class:`agents.policies.planner.CEMPlanner` at :data:`PLANNER`, the
+  setting of the planner's headline (docs/PLANNER.md): it plans on clones of the episode's
+  env, so it sees the held start and the target's reward.
 """
 from __future__ import annotations
 
-import importlib
 import os
 import time
 from dataclasses import dataclass
@@ -30,7 +29,8 @@ from typing import Callable
 
 import numpy as np
 
-PLANNER_MODULE, PLANNER_CLASS = "agents.policies.planner", "Planner"
+# B candidates, an H-step horizon, a decision every k steps, 3 CEM rounds: the headline's
+PLANNER = {"batch": 32, "horizon": 20, "every": 5, "iterations": 3}
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,8 @@ def _schedule(pair, tables) -> dict:
     return dict(tables["schedules"][pair])
 
 
-def _nothing(pair, tables) -> dict:
-    return {}
+def _planner(pair, tables) -> dict:
+    return dict(PLANNER)
 
 
 CONTROLLERS = {c.name: c for c in (
@@ -68,7 +68,7 @@ CONTROLLERS = {c.name: c for c in (
     Controller("searched-constant", "(ii) the best constant searched from the start", "constant", _searched),
     Controller("quench", "(iii) quench and re-enter the best constant from rest", "quench", _from_rest),
     Controller("cmaes", "(iv) the best CMA-ES schedule from the start", "schedule", _schedule, search=True),
-    Controller("planner", "(v) the sampling planner", "planner", _nothing),
+    Controller("planner", "(v) the sampling planner", "planner", _planner),
 )}
 
 
@@ -93,27 +93,13 @@ def schedule_policy(inputs):
 
 
 def planner_policy(inputs):
-    return getattr(importlib.import_module(PLANNER_MODULE), PLANNER_CLASS)()
+    from agents.policies.planner import CEMPlanner
+
+    return CEMPlanner(**inputs)
 
 
 POLICIES = {"constant": constant_policy, "quench": quench_policy, "schedule": schedule_policy,
             "planner": planner_policy}
-
-
-def unavailable(name: str) -> str | None:
-    """Why controller ``name`` cannot run here (None: it can). Only the planner can be
-    missing: its module is imported here, the first time it is asked for."""
-    if CONTROLLERS[name].policy != "planner":
-        return None
-    try:
-        module = importlib.import_module(PLANNER_MODULE)
-    except ModuleNotFoundError as err:
-        if err.name != PLANNER_MODULE:  # the planner is there but something it imports is not
-            raise
-        return f"{PLANNER_MODULE.replace('.', '/')}.py is not in this checkout"
-    if not hasattr(module, PLANNER_CLASS):
-        return f"{PLANNER_MODULE} has no {PLANNER_CLASS}"
-    return None
 
 
 def parse_controllers(text: str) -> list[str]:

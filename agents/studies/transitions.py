@@ -27,7 +27,7 @@ from drop_env.analysis.chunks import Chunk, chunk_key, run_chunks
 from drop_env.envs import references, v1, v2
 
 from agents.evaluation.time_to_target import quantile, segments, summarize
-from agents.studies.transition_controllers import CONTROLLERS, episode_run, search_run, timed
+from agents.studies.transition_controllers import CONTROLLERS, PLANNER, episode_run, search_run, timed
 
 ENV_ID = references.POLYGON
 RELAXED = 0  # the round drop's "lobe count", as env info's start_lobes
@@ -155,17 +155,21 @@ def tables(tmap: dict, searches: dict) -> dict:
     }
 
 
-def _estimate(settings: Settings, map_cached: bool, searches_todo: int, episodes_todo: int) -> dict:
-    """Episodes, member-substeps and CPU seconds of what is left to compute."""
+def _estimate(settings: Settings, map_cached: bool, searches_todo: int, episodes_todo: int,
+              planned_todo: int) -> dict:
+    """Episodes, member-substeps and CPU seconds of what is left to compute; ``planned_todo``
+    of the ``episodes_todo`` are the planner's, whose every step also rolls its candidates."""
     per_episode = settings.steps * SUBSTEPS
     map_eps = 0 if map_cached else len(references.STARTS) * settings.map_seeds * (
         settings.grid[0] * settings.grid[1] + len(v2.HELD_CONSTANTS))
     search_eps = searches_todo * settings.episodes * (1 + settings.popsize * settings.generations)
-    seconds = ((map_eps + search_eps) * per_episode / BATCHED_RATE
+    planned_eps = planned_todo * PLANNER["iterations"] * PLANNER["horizon"] * PLANNER["batch"] / PLANNER["every"]
+    seconds = ((map_eps + search_eps + planned_eps) * per_episode / BATCHED_RATE
                + episodes_todo * settings.steps * SINGLE_STEP_SECONDS)
     return {"map_episodes": map_eps, "searches": searches_todo, "search_episodes": search_eps,
-            "single_episodes": episodes_todo,
-            "member_substeps": (map_eps + search_eps + episodes_todo) * per_episode, "seconds": round(seconds)}
+            "single_episodes": episodes_todo, "planned_episodes": planned_todo,
+            "member_substeps": (map_eps + search_eps + planned_eps + episodes_todo) * per_episode,
+            "seconds": round(seconds)}
 
 
 def _cached(cache, key: str) -> bool:
@@ -295,6 +299,7 @@ def run(settings: Settings, pairs, controllers: list[str], cache=None, pool: str
     map_cached = _cached(cache, map_chunk.key)
     n_search = len(pairs) if any(CONTROLLERS[c].search for c in controllers) else 0
     n_episodes = len(pairs) * len(controllers) * settings.seeds
+    n_planned = len(pairs) * settings.seeds * ("planner" in controllers)
     if map_cached:
         tmap = _read([map_chunk], cache)[0]
         found = {p: c for p, c in _search_chunks(pairs, controllers, settings, tables(tmap, {}), pool).items()
@@ -304,12 +309,13 @@ def run(settings: Settings, pairs, controllers: list[str], cache=None, pool: str
         chunks, plan = _episode_chunks(pairs, controllers, settings, tab, pool)
         n_episodes = sum(not _cached(cache, k) for k in chunks) + settings.seeds * sum(
             CONTROLLERS[c].search and p not in tab["schedules"] for p in pairs for c in controllers)
-    estimate = _estimate(settings, map_cached, n_search, n_episodes)
+        n_planned = sum(not _cached(cache, k) for (p, c), (_, keys) in plan.items() if c == "planner" for k in keys)
+    estimate = _estimate(settings, map_cached, n_search, n_episodes, n_planned)
     log(f"transitions: {len(pairs)} pairs x {len(controllers)} controllers ({', '.join(controllers)}) x "
         f"{settings.seeds} seeds, {settings.steps} steps an episode; left to compute"
         f"{'' if map_cached else ' at most'}: {estimate['map_episodes']} map episodes, {estimate['searches']} "
         f"CMA-ES searches ({estimate['search_episodes']} episodes), {estimate['single_episodes']} single episodes "
-        f"= {estimate['member_substeps'] / 1e6:.0f} M member-substeps, about {estimate['seconds'] / 60:.1f} min "
+        f"({estimate['planned_episodes']} of them planned) = {estimate['member_substeps'] / 1e6:.0f} M member-substeps, about {estimate['seconds'] / 60:.1f} min "
         f"of CPU time (at {BATCHED_RATE / 1e6:g} M member-substeps a CPU second batched, "
         f"{SINGLE_STEP_SECONDS * 1e3:g} ms a one-member step)")
 
