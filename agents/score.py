@@ -3,10 +3,12 @@
     python -m agents.score --policy runs/DropPolygon-v1-ppo-s0-20261221-120000 --id drop_env/DropPolygon-v1
     python -m agents.score --policy random --id drop_env/DropLocking-v2 --episodes 8
     python -m agents.score --policy constant:3.5,0.9 --id drop_env/DropPolygon-v2
+    python -m agents.score --policy planner:32,20,5 --id drop_env/DropShape-v2 --episodes 2
 
 The policy (a train.py run folder, its best/ folder, a model .zip, or a baseline:
-random, sweep, constant:A,F, and best-constant, which is the table's own best constant
-forcing) runs on the table's held-out test episodes, with the member seeds the table
+random, sweep, constant:A,F, best-constant, which is the table's own best constant
+forcing, and planner:B,H,K, the sampling planner of agents.policies.planner with B
+candidates, an H-step horizon and a decision every K steps) runs on the table's held-out test episodes, with the member seeds the table
 records (v1: member e of seed s seeded 1 000 000 + 1000 s + e, agents.evaluate's test
 seeds; v2: 2 000 000 + k, drop_env.envs.references'): disjoint from training's (0, 1, ...
 and the members' seed, seed+1, ...) and from validation's (500 000 + e). ``--episodes N``
@@ -55,6 +57,8 @@ def make_policy(spec: str, table: dict):
     """The policy of ``--policy``: a baseline name, or a trained run (anything else)."""
     from agents.evaluate import policies_from_spec
 
+    if spec.startswith("planner:"):
+        return planner(spec)
     if spec == "best-constant":
         forcing = table["policies"].get("best-constant", {}).get("forcing") \
             or _forcing_of(table["policies"].get("best-constant", {}))
@@ -67,8 +71,23 @@ def make_policy(spec: str, table: dict):
 
         if not Path(spec).exists():
             raise UserError(f"--policy {spec!r} is neither a path nor a baseline; give a train.py run folder, "
-                            f"its best/ folder, a model .zip, or one of random, sweep, constant:A,F, best-constant")
+                            f"its best/ folder, a model .zip, or one of random, sweep, constant:A,F, best-constant, "
+                            f"planner:B,H,K")
     return policies_from_spec([spec], table["id"], 1, table["env_kwargs"])[0]
+
+
+def planner(spec: str):
+    """The CEM planner of ``planner:B,H,K`` (B candidates, H steps ahead, a decision every K)."""
+    from agents.policies.planner import CEMPlanner
+
+    try:
+        batch, horizon, every = (int(v) for v in spec.partition(":")[2].split(","))
+    except ValueError:
+        raise UserError(f"--policy {spec!r}: write planner:B,H,K with three integers, e.g. planner:32,20,5") from None
+    try:
+        return CEMPlanner(batch=batch, horizon=horizon, every=every, name=spec)
+    except ValueError as e:
+        raise UserError(f"--policy {spec!r}: {e}") from None
 
 
 def _forcing_of(entry: dict):
@@ -76,17 +95,24 @@ def _forcing_of(entry: dict):
     return None if constant is None else {"a": constant[0], "f": constant[1]}
 
 
-def score(policy, table: dict, episodes: int | None = None, progress: bool = False) -> dict:
-    """``policy`` on the table's test episodes, against each of its references."""
+def score(policy, table: dict, episodes: int | None = None, progress: bool = False,
+          time_to_target: bool = False) -> dict:
+    """``policy`` on the table's test episodes, against each of its references; with
+    ``time_to_target`` also every segment's time to target, per seed group
+    (``segments``, as :func:`agents.evaluation.scoring.evaluate` gives them)."""
     from agents.evaluation.rollouts import run_episodes
     from agents.evaluation.stats import interval, mean_difference, verdict
+    from agents.evaluation.time_to_target import json_segments
 
     rows = episode_seeds(table, episodes)
-    returns = [run_episodes(table["id"], policy, len(seeds), seeds, table["env_kwargs"], progress).returns.tolist()
-               for seeds in rows]
+    runs = [run_episodes(table["id"], policy, len(seeds), seeds, table["env_kwargs"], progress, trace=time_to_target)
+            for seeds in rows]
+    returns = [r.returns.tolist() for r in runs]
     mine = interval(returns, "mean")
     out = {"id": table["id"], "policy": policy.name, "episodes": sum(len(r) for r in rows), "seeds": rows,
            "returns": returns, "mean": mine, "references": {}}
+    if time_to_target:
+        out["segments"] = [json_segments(r.trace) for r in runs]
     by_seed = {s: r for row_s, row_r in zip(rows, returns) for s, r in zip(row_s, row_r)}
     for name, ref in table["policies"].items():
         # the reference's episodes among those scored, in its own seed groups
@@ -107,7 +133,7 @@ def score(policy, table: dict, episodes: int | None = None, progress: bool = Fal
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.score", description=__doc__.split("\n")[0])
     p.add_argument("--policy", required=True, help="a train.py run folder (or best/, a .zip), or random, sweep, "
-                   "constant:A,F, best-constant")
+                   "constant:A,F, best-constant, planner:B,H,K")
     p.add_argument("--id", required=True, help="env id with a score table, e.g. drop_env/DropPolygon-v1")
     p.add_argument("--episodes", type=int, default=None, help="episodes per seed group (default: all the table has)")
     p.add_argument("--scores", default=str(FOLDER), help=f"folder of the score tables (default {FOLDER})")

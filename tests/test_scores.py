@@ -120,6 +120,8 @@ def test_score_pairs_the_policy_with_each_reference_on_its_episodes(tmp_path, ca
     (["--policy", "random", "--id", ENV, "--episodes", "4"], "error: --episodes 4 must be in 1 .. 3"),
     (["--policy", "runs/none", "--id", ENV], "error: --policy 'runs/none' is neither a path nor a baseline"),
     (["--policy", "constant:x", "--id", ENV], "error: --policy 'constant:x': write constant:A,F"),
+    (["--policy", "planner:32,20", "--id", ENV], "error: --policy 'planner:32,20': write planner:B,H,K"),
+    (["--policy", "planner:0,20,5", "--id", ENV], "error: --policy 'planner:0,20,5': batch=0 must be an integer"),
 ])
 def test_bad_input_is_one_line(extra, message, tmp_path, capsys):
     _tiny_table(tmp_path)

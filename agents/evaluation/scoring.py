@@ -61,10 +61,9 @@ def evaluate(env_id: str, policies: list, episodes: int, env_kwargs: dict | None
         "blow_ups": int(sum(r.blew_up.sum() for r in runs)),
     })
     if time_to_target:
-        from agents.evaluation.time_to_target import segments
+        from agents.evaluation.time_to_target import json_segments
 
-        out["segments"] = [[{**seg, "time": seg["time"] if np.isfinite(seg["time"]) else None}
-                            for seg in segments(r.trace)] for r in runs]
+        out["segments"] = [json_segments(r.trace) for r in runs]
     forcing = getattr(policies[0], "forcing", None)
     if forcing is not None:
         out["forcing"] = {"a": forcing[0], "f": forcing[1]}

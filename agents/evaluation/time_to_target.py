@@ -54,6 +54,11 @@ def segments(trace: dict, threshold: float = THRESHOLD, hold: int = HOLD) -> lis
     return out
 
 
+def json_segments(trace: dict) -> list[dict]:
+    """:func:`segments` as JSON holds them: a time not reached is None."""
+    return [{**seg, "time": _finite(seg["time"])} for seg in segments(trace)]
+
+
 def quantile(times, q: float) -> float:
     """The q-quantile of times with +inf for the segments not reached (an observed value)."""
     x = np.asarray(times, float)

@@ -14,7 +14,8 @@ schedule seen is applied for its first piece, and the next decision starts from 
 schedule shifted by one piece. The model is the env itself, its RNGs included, so with
 k = H the return predicted for the schedule applied is the return the env then gives.
 
-``decision_seconds`` and ``member_steps`` count what each decision cost.
+``decision_seconds`` (one entry a decision) and ``member_steps`` count what the decisions
+cost, over every episode the planner has controlled since it was made.
 """
 from __future__ import annotations
 
@@ -68,6 +69,8 @@ class CEMPlanner:
         self.pieces = math.ceil(self.horizon / self.every)
         self.name = name or f"cem-B{self.batch}-H{self.horizon}-k{self.every}"
         self.planning = None
+        self.decision_seconds: list[float] = []
+        self.member_steps = 0
 
     # -- memory ---------------------------------------------------------------------
     def memory_estimate(self, env) -> int:
@@ -107,8 +110,6 @@ class CEMPlanner:
         self.mean = np.zeros((n, self.pieces, 2))
         self.action = np.zeros((n, 2), np.float32)
         self.predicted = np.zeros(n)
-        self.decision_seconds: list[float] = []
-        self.member_steps = 0
 
     def act(self, obs, info) -> np.ndarray:
         if self.t % self.every == 0:
