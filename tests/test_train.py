@@ -32,9 +32,9 @@ TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 192, "n_steps": 16, "
 ROLLOUT = 64
 
 
-def _config(tmp_path: Path, use_sde: bool = False) -> Path:
+def _config(tmp_path: Path, **extra) -> Path:
     path = tmp_path / "tiny.yml"
-    path.write_text(yaml.safe_dump({ENV: {**TINY, "use_sde": use_sde}}))
+    path.write_text(yaml.safe_dump({ENV: {**TINY, **extra}}))
     return path
 
 
@@ -116,12 +116,12 @@ def runs(tmp_path_factory):
     return root
 
 
-@pytest.mark.parametrize("use_sde", [False, True], ids=["gaussian", "gSDE"])
-def test_resume_after_interruption_equals_an_uninterrupted_run(use_sde, tmp_path, monkeypatch, runs):
-    # gSDE draws its noise at each rollout's start, before any callback: the case a
-    # checkpoint taken there must get right
-    if use_sde:
-        tiny_config = _config(tmp_path, use_sde)
+@pytest.mark.parametrize("exploration", [{}, {"use_sde": True}, {"noise_hold": 5}], ids=["gaussian", "gSDE", "held"])
+def test_resume_after_interruption_equals_an_uninterrupted_run(exploration, tmp_path, monkeypatch, runs):
+    # gSDE draws its noise at each rollout's start, before any callback, and held noise
+    # carries its draw across steps: the cases a checkpoint taken there must get right
+    if exploration:
+        tiny_config = _config(tmp_path, **exploration)
         straight, out = tmp_path / "straight", tmp_path / "interrupted"
         assert train.main(_args(tiny_config, straight)) == 0
         _interrupted_run(tiny_config, out, monkeypatch)

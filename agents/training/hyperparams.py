@@ -177,13 +177,16 @@ class PPOConfig(_Block):
     max_grad_norm: float = 0.5
     use_sde: bool = False
     sde_sample_freq: int = -1
+    # env steps each draw of the Gaussian's exploration noise is held (1: a fresh draw every
+    # step, as SB3 samples; agents.training.held_noise)
+    noise_hold: int = 1
     policy_kwargs: dict = field(default_factory=dict)
     normalize: dict | bool = False
     env_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self):
         # numbers stored as plain int / float (numpy scalars accepted): they go to YAML and SB3
-        for name in ("n_envs", "n_timesteps", "n_steps", "batch_size", "n_epochs"):
+        for name in ("n_envs", "n_timesteps", "n_steps", "batch_size", "n_epochs", "noise_hold"):
             object.__setattr__(self, name, _positive(name, getattr(self, name), numbers.Integral))
         for name in ("learning_rate", "clip_range", "max_grad_norm"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
@@ -194,6 +197,9 @@ class PPOConfig(_Block):
         if self.batch_size > self.n_steps * self.n_envs:
             raise ValueError(f"batch_size={self.batch_size} exceeds a rollout of n_steps * n_envs = "
                              f"{self.n_steps * self.n_envs}; lower batch_size or raise n_steps")
+        if self.noise_hold > 1 and self.use_sde:
+            raise ValueError(f"noise_hold={self.noise_hold} holds the Gaussian's noise, and use_sde replaces it with "
+                             "gSDE's; choose one")
         _check_env_and_policy(self)
 
     @property
@@ -203,7 +209,7 @@ class PPOConfig(_Block):
 
     def ppo_kwargs(self) -> dict:
         """The keyword arguments of ``stable_baselines3.PPO`` (all but the policy)."""
-        skip = {"policy", "n_envs", "n_timesteps", "normalize", "env_kwargs"}
+        skip = {"policy", "n_envs", "n_timesteps", "normalize", "env_kwargs", "noise_hold"}
         return {k: v for k, v in asdict(self).items() if k not in skip}
 
     def algo_kwargs(self, algo: str = "ppo", observation_space=None) -> dict:
@@ -285,6 +291,9 @@ class OffPolicyConfig(_Block):
             object.__setattr__(self, "her", {**HER_DEFAULTS, **self.her})
         elif self.her is not False:
             raise ValueError(f"her={self.her!r} must be true, false or a mapping of HerReplayBuffer options")
+        if self.noise_hold > 1 and self.use_sde:
+            raise ValueError(f"noise_hold={self.noise_hold} holds the Gaussian's noise, and use_sde replaces it with "
+                             "gSDE's; choose one")
         _check_env_and_policy(self)
 
     @property

@@ -60,6 +60,9 @@ class _RolloutStartRNG:
 
     def collect_rollouts(self, *args, **kwargs):
         self.rng_at_rollout_start = rng_state()
+        reset = getattr(self.policy, "reset_held_noise", None)
+        if reset is not None:  # held noise is drawn afresh at a rollout's start, where checkpoints are taken
+            reset()
         return super().collect_rollouts(*args, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
@@ -104,8 +107,16 @@ def build_model(cfg: PPOConfig, venv, seed: int, device: str, tensorboard_log: s
     config as :meth:`PPOConfig.for_spaces` adapts it to the observation space."""
     cls = ALGORITHMS[check_algo(algo)]
     cfg = cfg.for_spaces(algo, venv.observation_space)
-    return cls(cfg.policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0,
-               **cfg.algo_kwargs(algo, venv.observation_space))
+    kwargs = cfg.algo_kwargs(algo, venv.observation_space)
+    policy = cfg.policy
+    if getattr(cfg, "noise_hold", 1) > 1:
+        from agents.training.held_noise import POLICIES
+
+        if algo != "ppo":
+            raise ValueError(f"noise_hold={cfg.noise_hold} is PPO's; {algo} samples its own noise: remove it")
+        policy = POLICIES[cfg.policy]
+        kwargs["policy_kwargs"] = {**kwargs.get("policy_kwargs", {}), "noise_hold": cfg.noise_hold}
+    return cls(policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=0, **kwargs)
 
 
 def algo_of(model) -> str:
