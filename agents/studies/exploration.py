@@ -1,0 +1,166 @@
+"""Which exploration keeps PPO out of the locking trap: a measured comparison.
+
+    python -m agents.studies.exploration --out runs/exploration [--seeds 5] [--jobs 2]
+                                         [--ids ID ...] [--variants NAME ...] [--timesteps N]
+
+On each id (default DropLocking-v1 and -v2) PPO trains ``--seeds`` runs per exploration
+variant (:data:`VARIANTS`: changes to the id's registered block of
+agents/training/hyperparams.yml), at the block's budget unless ``--timesteps`` says
+otherwise; each run's best validated model (else its final one) is then scored on the
+id's score-table test episodes (:func:`agents.score.score`) against the table's best
+constant. A run *escapes the trap* where its mean return is at least 90 % of the best
+constant's on the same episodes.
+
+Every training run is a train.py folder under ``--out`` (a killed run resumes from its
+last checkpoint), every score a cached JSON; ``--jobs`` runs at once, logs in
+``--out``/logs. Writes ``--out``/exploration.json and exploration.md; the last line
+printed is JSON: per id and variant the runs that escape.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from agents.studies.cache import cached, log, machine, short
+from agents.studies.scheduler import Task, run_tasks, train_argv
+
+IDS = ("drop_env/DropLocking-v1", "drop_env/DropLocking-v2")
+FRACTION = 0.9  # of the best constant's return: what escaping the trap means
+# The spread of Locking-v1's registered gSDE block (log_std_init -1.78), given to the
+# Gaussian variants so that they differ from it in how the noise moves, not in its size.
+LOG_STD = -1.78
+VARIANTS = {
+    "registered": {},
+    "fresh": {"use_sde": False, "log_std_init": LOG_STD},  # a new draw every step
+    "held-25": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 25},
+    "held-rollout": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 128},  # one draw a rollout
+}
+VERSION = 1  # part of every score's cache key
+
+
+def variant_block(env_id: str, changes: dict, config: Path) -> dict:
+    """The id's registered PPO block (its own, else ``default``) with ``changes``;
+    ``log_std_init`` goes into its policy_kwargs."""
+    data = yaml.safe_load(Path(config).read_text())
+    block = dict(data.get(env_id) or data["default"])
+    changes = dict(changes)
+    if "log_std_init" in changes:
+        block["policy_kwargs"] = {**block.get("policy_kwargs", {}), "log_std_init": changes.pop("log_std_init")}
+    block.update(changes)
+    if not block.get("use_sde"):
+        block.pop("sde_sample_freq", None)
+    return block
+
+
+def run_dir(out: Path, env_id: str, variant: str, seed: int) -> Path:
+    return out / short(env_id) / f"{variant}-s{seed}"
+
+
+def tasks(out: Path, ids, variants, seeds: int, timesteps: int | None, config: Path) -> list[Task]:
+    todo = []
+    for env_id in ids:
+        for v in variants:
+            path = out / "configs" / f"{short(env_id)}-{v}.yml"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(yaml.safe_dump({env_id: variant_block(env_id, VARIANTS[v], config)}))
+            for s in range(seeds):
+                budget = ["--timesteps", str(timesteps)] if timesteps else []
+                cmd = train_argv(run_dir(out, env_id, v, s), ["--env", env_id, "--seed", str(s), "--config", str(path),
+                                                              "--eval-episodes", "0", *budget], tuple(budget))
+                if cmd is not None:
+                    todo.append(Task(f"{short(env_id)} {v} s{s}", cmd))
+    return todo
+
+
+def score_run(run: Path, env_id: str) -> dict:
+    """The run's model on the score table's test episodes, against its best constant."""
+    from agents.evaluation.score_tables import read_table
+    from agents.score import score
+    from agents.training.trained_policy import load_policy
+
+    model = run / "best" if (run / "best" / "model.zip").exists() else run
+    table = read_table(env_id)
+    r = score(load_policy(model), table)
+    best = r["references"]["best-constant"]
+    train = json.loads((run / "train.json").read_text())
+    return {"mean": r["mean"]["value"], "best_constant": best["mean"], "fraction": r["mean"]["value"] / best["mean"],
+            "difference": best["difference"], "episodes": r["episodes"], "model": str(model.relative_to(run.parent)),
+            "timesteps": train["timesteps"], "train_wall_s": train["wall_s"]}
+
+
+def summary(out: Path, ids, variants, seeds: int) -> dict:
+    result = {"fraction": FRACTION, "seeds": seeds, "ids": {}, "machine": machine(os.getloadavg()[0])}
+    for env_id in ids:
+        result["ids"][env_id] = {}
+        for v in variants:
+            runs = []
+            for s in range(seeds):
+                run = run_dir(out, env_id, v, s)
+                if (run / "train.json").exists():
+                    runs.append(cached(out / "scores" / short(env_id) / f"{v}-s{s}.json",
+                                       lambda run=run: score_run(run, env_id), {"version": VERSION, "run": str(run)}))
+            fractions = [r["fraction"] for r in runs]
+            result["ids"][env_id][v] = {
+                "changes": VARIANTS[v], "runs": len(runs), "fractions": fractions,
+                "escaped": int(sum(f >= FRACTION for f in fractions)),
+                "mean_return": float(np.mean([r["mean"] for r in runs])) if runs else None,
+                "best_constant": runs[0]["best_constant"] if runs else None,
+                "timesteps": runs[0]["timesteps"] if runs else None,
+                "train_wall_s": float(np.mean([r["train_wall_s"] for r in runs])) if runs else None}
+    return result
+
+
+def markdown(result: dict) -> str:
+    lines = ["| id | exploration | changes to the block | runs escaping (≥ 90 % of the best constant) | "
+             "return per run | mean return | best constant | env steps | train s / run |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for env_id, by in result["ids"].items():
+        for v, r in by.items():
+            if not r["runs"]:
+                continue
+            changes = ", ".join(f"{k} {val}" for k, val in r["changes"].items()) or "none"
+            per_run = ", ".join(f"{f * r['best_constant']:.1f}" for f in r["fractions"])
+            lines.append(f"| {short(env_id)} | {v} | {changes} | {r['escaped']} / {r['runs']} | {per_run} | "
+                         f"{r['mean_return']:.1f} | {r['best_constant']:.1f} | {r['timesteps']} | "
+                         f"{r['train_wall_s']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    from agents.training.hyperparams import DEFAULT_FILE
+
+    p = argparse.ArgumentParser(prog="python -m agents.studies.exploration", description=__doc__.split("\n")[0])
+    p.add_argument("--out", type=Path, default=Path("runs", "exploration"))
+    p.add_argument("--ids", nargs="+", default=list(IDS))
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), help=f"some of {', '.join(VARIANTS)}")
+    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--timesteps", type=int, default=None, help="env steps a run (default: the block's n_timesteps)")
+    p.add_argument("--config", type=Path, default=DEFAULT_FILE, help="the registered blocks")
+    args = p.parse_args(argv)
+    unknown = [v for v in args.variants if v not in VARIANTS]
+    bad = [f"--{n} {getattr(args, n)}" for n in ("seeds", "jobs") if getattr(args, n) < 1]
+    if unknown or bad or (args.timesteps is not None and args.timesteps < 1):
+        what = f"unknown variant(s) {', '.join(unknown)}; use some of {', '.join(VARIANTS)}" if unknown else \
+            f"{(bad or [f'--timesteps {args.timesteps}'])[0]} must be >= 1"
+        print(f"exploration: {what}", file=sys.stderr)
+        return 2
+    todo = tasks(args.out, args.ids, args.variants, args.seeds, args.timesteps, args.config)
+    log(f"exploration: {len(todo)} training runs to go, {args.jobs} at a time")
+    failed = run_tasks(todo, args.jobs, args.out / "logs", desc="exploration")
+    result = summary(args.out, args.ids, args.variants, args.seeds)
+    (args.out / "exploration.json").write_text(json.dumps(result, indent=1))
+    (args.out / "exploration.md").write_text(markdown(result))
+    print(markdown(result))
+    print(json.dumps({i: {v: f"{r['escaped']}/{r['runs']}" for v, r in by.items()} for i, by in result["ids"].items()}))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
