@@ -102,11 +102,22 @@ def test_works_on_every_id(env_id):
     ({"every": -1}, "every=-1 must be an integer >= 1"),
     ({"iterations": "3"}, "iterations='3' must be an integer"),
     ({"elite": 0.0}, "elite=0"),
+    ({"initial": (0.5, 1.5)}, r"initial=\(0.5, 1.5\) must be an action"),
+    ({"initial": (float("nan"), 0.0)}, "must be an action"),
 ])
 def test_bad_settings_one_line(kwargs, match):
     with pytest.raises(ValueError, match=match) as e:
         CEMPlanner(**kwargs)
     assert "\n" not in str(e.value)
+
+
+def test_one_candidate_applies_the_initial_mean():
+    # B = 1: the only candidate is the mean, so the first decision applies the initial action
+    planner = CEMPlanner(batch=1, horizon=2, every=2, iterations=1, initial=(0.25, -0.5))
+    env = make("drop_env/DropPolygon-v1", 2, max_episode_steps=4)
+    obs, info = env.reset(seed=0)
+    planner.start(2, env)
+    np.testing.assert_array_equal(planner.act(obs, info), np.float32([[0.25, -0.5]] * 2))
 
 
 def test_too_much_memory_one_line():

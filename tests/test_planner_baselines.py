@@ -41,21 +41,23 @@ def table(tmp_path):
 
 def test_rows_pair_the_planner_with_the_table_and_rerun_nothing_cached(table, tmp_path, monkeypatch):
     monkeypatch.setattr(pb, "CMA", {"segments": 2, "popsize": 2, "episodes": 1, "generations": 1, "sigma0": 0.05})
-    runs = pb.runs_of(ENV, 2, (2, 2, 2), tmp_path / "cache", tmp_path)
+    runs = pb.runs_of(ENV, 2, (2, 2, 2), tmp_path / "cache", tmp_path, warm=True)
     assert runs["planner"]["seeds"] == [[2_000_000, 2_000_001]]
     # the constant row, rebuilt from the forcing the table records, is the table's row
     assert runs["best-constant"]["returns"][0] == table["policies"]["best-constant"]["returns"][0][:2]
     assert runs["open-loop-cma"]["start"] == "best-constant" and len(runs["open-loop-cma"]["returns"][0]) == 2
     assert runs["planner"]["decisions"] == 2 * 3  # 6 steps, a decision every 2, for each of 2 members
     rows = {r["policy"]: r for r in pb.rows_of(runs)}
-    assert set(rows) == {"planner", "best-constant", "other", "open-loop-cma"}
+    assert set(rows) == {"planner", "best-constant", "other", "open-loop-cma", pb.WARM}
+    # the warm planner's first mean is the table's forcing, as an action
+    assert runs[pb.WARM]["initial"] == list(pb.best_constant_action(table)) != [0.0, 0.0]
     mine = np.mean(runs["planner"]["returns"])
     assert rows["other"]["planner_minus"]["value"] == pytest.approx(mine - 1.5, rel=1e-12)
     assert rows["best-constant"]["rerun_minus_table"] == 0.0
     assert "median_time_to_target" in rows["best-constant"] and "median_time_to_target" not in rows["other"]
     # a rerun reads every run from the cache
     monkeypatch.setattr(pb, "_scored", lambda *a, **k: pytest.fail("recomputed a cached run"))
-    assert pb.runs_of(ENV, 2, (2, 2, 2), tmp_path / "cache", tmp_path)["planner"] == runs["planner"]
+    assert pb.runs_of(ENV, 2, (2, 2, 2), tmp_path / "cache", tmp_path, warm=True)[pb.WARM] == runs[pb.WARM]
 
 
 def test_bad_counts_are_one_line(capsys):

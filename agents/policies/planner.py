@@ -53,11 +53,14 @@ class CEMPlanner:
         spread: the sampling spread (actions in [-1, 1]) each decision starts from;
             ``min_spread`` the least it shrinks to.
         seed: of the planner's own generator, drawn afresh at ``start``.
+        initial: the action (a pair in [-1, 1]) the first decision's mean holds
+            throughout its horizon, e.g. a task's best constant (default: the box's
+            centre, (0, 0)).
     """
 
     def __init__(self, batch: int = 64, horizon: int = 10, every: int = 5, iterations: int = 3,
                  elite: float = 0.125, spread: float = 0.5, min_spread: float = 0.05, seed: int = 0,
-                 name: str | None = None):
+                 name: str | None = None, initial=(0.0, 0.0)):
         self.batch = integer("batch", batch, low=1, hint="candidate schedules per member, e.g. 64")
         self.horizon = integer("horizon", horizon, low=1, hint="steps a candidate is rolled forward, e.g. 10")
         self.every = integer("every", every, low=1, hint="steps between decisions, e.g. 5")
@@ -67,6 +70,9 @@ class CEMPlanner:
         self.min_spread = real("min_spread", min_spread, low=0.0, hint="in action units, e.g. 0.05")
         self.seed = integer("seed", seed, low=0, hint="e.g. 0")
         self.pieces = math.ceil(self.horizon / self.every)
+        self.initial = np.asarray(initial, float)
+        if self.initial.shape != (2,) or not np.all(np.abs(self.initial) <= 1):
+            raise ValueError(f"initial={initial!r} must be an action (a′, f′) in [-1, 1]², e.g. (0, 0)")
         self.name = name or f"cem-B{self.batch}-H{self.horizon}-k{self.every}"
         self.planning = None
         self.decision_seconds: list[float] = []
@@ -107,7 +113,7 @@ class CEMPlanner:
         self.rng = np.random.default_rng(self.seed)
         self.n = n
         self.t = 0
-        self.mean = np.zeros((n, self.pieces, 2))
+        self.mean = np.broadcast_to(self.initial, (n, self.pieces, 2)).copy()
         self.action = np.zeros((n, 2), np.float32)
         self.predicted = np.zeros(n)
 

@@ -9,7 +9,8 @@ tables have 5 groups, v2 tables one):
 
 - the planner (:class:`agents.policies.planner.CEMPlanner`, 3 CEM rounds), scored by
   :func:`agents.score.score` against every row of the table on the same episodes (paired
-  differences), with its time to target and what its decisions cost;
+  differences), with its time to target and what its decisions cost; on the ids of
+  ``--warm`` also the planner whose first mean is the table's best constant;
 - where the table records no times to target (v2), its constant rows run again on those
   episodes for theirs (their returns are the table's);
 - where the table has no open-loop schedule (v2), a CMA-ES schedule searched here on
@@ -39,6 +40,7 @@ SETTING = (32, 20, 5)  # B, H, k: the planner's headline setting (docs/PLANNER.m
 # the v1 study's CMA-ES budget (agents.studies.v1_plan.Plan): segments, popsize, episodes, generations, sigma
 CMA = {"segments": 8, "popsize": 12, "episodes": 2, "generations": 15, "sigma0": 0.05}
 VERSION = 1  # part of every cache key: raise it when a run's computation changes
+WARM = "planner-from-best-constant"  # the planner whose first mean is the best constant
 SCORES = Path("docs", "data", "scores")
 
 
@@ -84,11 +86,23 @@ def _scored(policy, table, per_group, extra: dict | None = None) -> dict:
     return out
 
 
-def run_planner(table: dict, per_group: int, setting) -> dict:
+def best_constant_action(table: dict) -> tuple[float, float]:
+    """The table's best constant forcing as an action in [-1, 1]²."""
+    from agents.policies.basic import forcing_to_action
+
+    entry = table["policies"]["best-constant"]
+    a, f = (entry["forcing"]["a"], entry["forcing"]["f"]) if "forcing" in entry else entry["constant"]
+    return tuple(float(x) for x in forcing_to_action(table["id"], a, f, table["env_kwargs"]))
+
+
+def run_planner(table: dict, per_group: int, setting, warm: bool = False) -> dict:
+    """The planner; ``warm``: its first mean is the table's best constant, not the box's centre."""
     from agents.policies.planner import CEMPlanner
 
     b, h, k = setting
-    return _scored(CEMPlanner(batch=b, horizon=h, every=k, name="planner"), table, per_group)
+    initial = best_constant_action(table) if warm else (0.0, 0.0)
+    return _scored(CEMPlanner(batch=b, horizon=h, every=k, name=WARM if warm else "planner", initial=initial),
+                   table, per_group, {"initial": list(initial)})
 
 
 def run_cma(table: dict, per_group: int) -> dict:
@@ -105,8 +119,9 @@ def run_cma(table: dict, per_group: int) -> dict:
     return _scored(r.policy, table, per_group, extra)
 
 
-def runs_of(env_id: str, episodes: int, setting, cache: Path, scores: Path) -> dict:
-    """Every run of one id (cached): the planner, the constant rows without times, CMA-ES."""
+def runs_of(env_id: str, episodes: int, setting, cache: Path, scores: Path, warm: bool = False) -> dict:
+    """Every run of one id (cached): the planner (and with ``warm`` the planner started
+    from the best constant), the constant rows without times, CMA-ES."""
     from agents.evaluation.score_tables import read_table
 
     table = read_table(env_id, scores)
@@ -116,6 +131,9 @@ def runs_of(env_id: str, episodes: int, setting, cache: Path, scores: Path) -> d
     out = {"table": table, "planner": cached(d / "planner-B{}-H{}-k{}.json".format(*setting),
                                              lambda: run_planner(table, per_group, setting),
                                              {**key, "setting": list(setting)})}
+    if warm:
+        out[WARM] = cached(d / "planner-warm-B{}-H{}-k{}.json".format(*setting),
+                           lambda: run_planner(table, per_group, setting, warm=True), {**key, "setting": list(setting)})
     for name, pol in constant_rows(table).items():
         out[name] = cached(d / f"{name}.json", lambda pol=pol: _scored(pol, table, per_group), key)
     if "open-loop-cma" not in table["policies"]:
@@ -160,9 +178,9 @@ def rows_of(runs: dict) -> list[dict]:
         policies[name] = (returns, rerun["segments"] if rerun is not None else _table_segments(entry, seeds))
         if rerun is not None:  # the table's returns, as it rounds them, are the rerun's
             rerun_gap[name] = float(np.abs(np.array(rerun["returns"], float) - returns).max())
-    if "open-loop-cma" in runs:
-        policies["open-loop-cma"] = (np.array(runs["open-loop-cma"]["returns"], float),
-                                     runs["open-loop-cma"]["segments"])
+    for name in ("open-loop-cma", WARM):
+        if name in runs:
+            policies[name] = (np.array(runs[name]["returns"], float), runs[name]["segments"])
     out = []
     for name, (returns, segs) in policies.items():
         row = {"policy": name, "episodes": int(returns.size), "mean": interval(returns, "mean")}
@@ -238,6 +256,8 @@ def main(argv=None) -> int:
     p.add_argument("--batch", type=int, default=SETTING[0])
     p.add_argument("--horizon", type=int, default=SETTING[1])
     p.add_argument("--every", type=int, default=SETTING[2])
+    p.add_argument("--warm", nargs="+", default=[], metavar="ID",
+                   help=f"ids on which the planner also starts from the best constant ({WARM})")
     p.add_argument("--scores", type=Path, default=SCORES, help=f"folder of the score tables (default {SCORES})")
     args = p.parse_args(argv)
     for name in ("episodes", "batch", "horizon", "every"):
@@ -252,7 +272,8 @@ def main(argv=None) -> int:
         for env_id in ids:
             log(f"{env_id}: the planner B = {setting[0]}, H = {setting[1]}, k = {setting[2]} on "
                 f"{args.episodes} test episodes")
-            runs[env_id] = runs_of(env_id, args.episodes, setting, args.out / "cache", args.scores)
+            runs[env_id] = runs_of(env_id, args.episodes, setting, args.out / "cache", args.scores,
+                                   env_id in args.warm)
     except UserError as e:
         print(f"planner_baselines: {e}", file=sys.stderr)
         return 2
