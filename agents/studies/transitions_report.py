@@ -14,6 +14,7 @@ from drop_env.atomic import write_text
 from drop_env.envs import v1, v2
 
 from agents.studies.transitions import FROMS, RELAXED, TOS, pair_name
+from agents.studies.transition_controllers import PLANNER
 
 OPEN_LOOP_CONSTANTS = ("best-constant", "searched-constant")
 SCHEDULES = ("cmaes",)
@@ -114,7 +115,11 @@ def _gains(results: dict, names: list[str]) -> list[str]:
              ("best-constant", "quench", "holding the constant from rest builds, quench and re-enter does not"),
              ("cmaes", "searched-constant", "the CMA-ES schedule builds, the searched constant it started from "
               "does not"),
-             ("searched-constant", "cmaes", "the searched constant builds, the CMA-ES schedule does not")]
+             ("searched-constant", "cmaes", "the searched constant builds, the CMA-ES schedule does not"),
+             ("planner", "searched-constant", "the planner builds, the searched constant does not"),
+             ("searched-constant", "planner", "the searched constant builds, the planner does not"),
+             ("planner", "cmaes", "the planner builds, the CMA-ES schedule does not"),
+             ("cmaes", "planner", "the CMA-ES schedule builds, the planner does not")]
     out = []
     for win, lose, what in steps:
         if win in names and lose in names:
@@ -186,7 +191,13 @@ def markdown(result: dict, command: str) -> str:
         "`agents.policies.openloop.optimise` from the pair's start towards its target, started from (ii)'s "
         f"constant: {s['segments']} segments, population {s['popsize']}, {s['episodes']} training "
         f"episodes a candidate, {s['generations']} generations, sigma0 {s['sigma0']:g} "
-        f"({s['episodes'] * (1 + s['popsize'] * s['generations'])} episodes a pair).",
+        f"({s['episodes'] * (1 + s['popsize'] * s['generations'])} episodes a pair)."
+        + ("" if "planner" not in names else
+           f" (v) is `agents.policies.planner.CEMPlanner` with {PLANNER['batch']} candidates, a "
+           f"{PLANNER['horizon']}-step horizon, a decision every {PLANNER['every']} steps and "
+           f"{PLANNER['iterations']} CEM rounds (docs/PLANNER.md's headline setting): it plans on clones of "
+           "the episode's own env, so it knows the start and scores candidates by the target's reward; it "
+           "is told nothing of (i)–(iv)."),
         "",
         "## In short",
         "",
