@@ -4,6 +4,8 @@
 #   n_timesteps  training budget in env steps (train.py --timesteps overrides it)
 #   normalize    VecNormalize options, or false
 #   env_kwargs   keyword arguments of the env (train.py --env-kwargs adds to them)
+#   noise_hold   env steps each draw of the Gaussian exploration noise is held (default 1,
+#                a fresh draw every step; agents/training/held_noise.py; not with use_sde)
 # Why these values (docs/BASELINES.md has the sweep): the reward is dense and per step, an
 # action acts within a few control intervals and the locking window spans ~20 of them, so
 # a short horizon (gamma 0.95) suffices; the observation mixes radii deviations of ~0.01
