@@ -8,8 +8,8 @@
 The policy (a train.py run folder, its best/ folder, a model .zip, or a baseline:
 random, sweep, constant:A,F, best-constant, which is the table's own best constant
 forcing, and planner:B,H,K, the sampling planner of agents.policies.planner with B
-candidates, an H-step horizon and a decision every K steps) runs on the table's held-out test episodes, with the member seeds the table
-records (v1: member e of seed s seeded 1 000 000 + 1000 s + e, agents.evaluate's test
+candidates, an H-step horizon and a decision every K steps) runs on the table's
+held-out test episodes, with the member seeds the table records (v1: member e of seed s seeded 1 000 000 + 1000 s + e, agents.evaluate's test
 seeds; v2: 2 000 000 + k, drop_env.envs.references'): disjoint from training's (0, 1, ...
 and the members' seed, seed+1, ...) and from validation's (500 000 + e). ``--episodes N``
 runs the first N episodes of each seed group (default: all the table has).

@@ -28,6 +28,11 @@ import numpy as np
 from drop_env.checks import integer, real
 
 
+# The setting the studies run (docs/PLANNER.md, its headline): B candidates, an H-step
+# horizon, a decision every k steps, 3 CEM rounds.
+HEADLINE = {"batch": 32, "horizon": 20, "every": 5, "iterations": 3}
+
+
 def available_memory() -> int:
     """Bytes of memory available to a new allocation (Linux MemAvailable, else free pages)."""
     try:

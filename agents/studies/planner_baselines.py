@@ -7,7 +7,8 @@ For each id with a score table (docs/data/scores/, :mod:`agents.studies.scores`)
 first ⌈E / G⌉ test episodes of each of the table's G seed groups (``--episodes`` E; v1
 tables have 5 groups, v2 tables one):
 
-- the planner (:class:`agents.policies.planner.CEMPlanner`, 3 CEM rounds), scored by
+- the planner (:class:`agents.policies.planner.CEMPlanner`, by default at its
+  ``HEADLINE`` setting: B 32, H 20, k 5, 3 CEM rounds), scored by
   :func:`agents.score.score` against every row of the table on the same episodes (paired
   differences), with its time to target and what its decisions cost; on the ids of
   ``--warm`` also the planner whose first mean is the table's best constant;
@@ -34,9 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from agents.evaluation.env_factory import UserError
+from agents.policies.planner import HEADLINE
 from agents.studies.cache import cached, log, machine, short
 
-SETTING = (32, 20, 5)  # B, H, k: the planner's headline setting (docs/PLANNER.md)
+SETTING = tuple(HEADLINE[k] for k in ("batch", "horizon", "every"))  # B, H, k
 # the v1 study's CMA-ES budget (agents.studies.v1_plan.Plan): segments, popsize, episodes, generations, sigma
 CMA = {"segments": 8, "popsize": 12, "episodes": 2, "generations": 15, "sigma0": 0.05}
 VERSION = 1  # part of every cache key: raise it when a run's computation changes
@@ -101,8 +103,9 @@ def run_planner(table: dict, per_group: int, setting, warm: bool = False) -> dic
 
     b, h, k = setting
     initial = best_constant_action(table) if warm else (0.0, 0.0)
-    return _scored(CEMPlanner(batch=b, horizon=h, every=k, name=WARM if warm else "planner", initial=initial),
-                   table, per_group, {"initial": list(initial)})
+    planner = CEMPlanner(batch=b, horizon=h, every=k, iterations=HEADLINE["iterations"],
+                         name=WARM if warm else "planner", initial=initial)
+    return _scored(planner, table, per_group, {"initial": list(initial)})
 
 
 def run_cma(table: dict, per_group: int) -> dict:
@@ -232,7 +235,8 @@ def markdown(result: dict) -> str:
 
 
 def summary(runs_by_id: dict, setting, episodes: int, load: float) -> dict:
-    out = {"setting": {"batch": setting[0], "horizon": setting[1], "every": setting[2], "iterations": 3},
+    out = {"setting": {"batch": setting[0], "horizon": setting[1], "every": setting[2],
+                       "iterations": HEADLINE["iterations"]},
            "episodes": episodes, "ids": {}, "machine": machine(load)}
     for env_id, runs in runs_by_id.items():
         p = runs["planner"]

@@ -29,8 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-# B candidates, an H-step horizon, a decision every k steps, 3 CEM rounds: the headline's
-PLANNER = {"batch": 32, "horizon": 20, "every": 5, "iterations": 3}
+from agents.policies.planner import HEADLINE as PLANNER
 
 
 @dataclass(frozen=True)
