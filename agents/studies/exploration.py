@@ -41,7 +41,7 @@ VARIANTS = {
     "held-25": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 25},
     "held-rollout": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 128},  # one draw a rollout
 }
-VERSION = 1  # part of every score's cache key
+VERSION = 2  # part of every score's cache key
 
 
 def variant_block(env_id: str, changes: dict, config: Path) -> dict:
@@ -81,17 +81,20 @@ def tasks(out: Path, ids, variants, seeds: int, timesteps: int | None, config: P
 def score_run(run: Path, env_id: str) -> dict:
     """The run's model on the score table's test episodes, against its best constant."""
     from agents.evaluation.score_tables import read_table
+    from agents.policies.timed import TimedPolicy
     from agents.score import score
     from agents.training.trained_policy import load_policy
 
     model = run / "best" if (run / "best" / "model.zip").exists() else run
     table = read_table(env_id)
-    r = score(load_policy(model), table)
+    policy = TimedPolicy(load_policy(model))
+    r = score(policy, table)
     best = r["references"]["best-constant"]
     train = json.loads((run / "train.json").read_text())
     return {"mean": r["mean"]["value"], "best_constant": best["mean"], "fraction": r["mean"]["value"] / best["mean"],
             "difference": best["difference"], "episodes": r["episodes"], "model": str(model.relative_to(run.parent)),
-            "timesteps": train["timesteps"], "train_wall_s": train["wall_s"]}
+            "timesteps": train["timesteps"], "train_wall_s": train["wall_s"],
+            "inference_seconds_per_decision": policy.seconds_per_decision}
 
 
 def summary(out: Path, ids, variants, seeds: int) -> dict:
@@ -112,14 +115,16 @@ def summary(out: Path, ids, variants, seeds: int) -> dict:
                 "mean_return": float(np.mean([r["mean"] for r in runs])) if runs else None,
                 "best_constant": runs[0]["best_constant"] if runs else None,
                 "timesteps": runs[0]["timesteps"] if runs else None,
-                "train_wall_s": float(np.mean([r["train_wall_s"] for r in runs])) if runs else None}
+                "train_wall_s": float(np.mean([r["train_wall_s"] for r in runs])) if runs else None,
+                "inference_seconds_per_decision": float(np.median([r["inference_seconds_per_decision"]
+                                                                   for r in runs])) if runs else None}
     return result
 
 
 def markdown(result: dict) -> str:
     lines = ["| id | exploration | changes to the block | runs escaping (≥ 90 % of the best constant) | "
-             "return per run | mean return | best constant | env steps | train s / run |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "return per run | mean return | best constant | env steps | train s / run | inference ms / decision |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for env_id, by in result["ids"].items():
         for v, r in by.items():
             if not r["runs"]:
@@ -128,7 +133,7 @@ def markdown(result: dict) -> str:
             per_run = ", ".join(f"{f * r['best_constant']:.1f}" for f in r["fractions"])
             lines.append(f"| {short(env_id)} | {v} | {changes} | {r['escaped']} / {r['runs']} | {per_run} | "
                          f"{r['mean_return']:.1f} | {r['best_constant']:.1f} | {r['timesteps']} | "
-                         f"{r['train_wall_s']:.0f} |")
+                         f"{r['train_wall_s']:.0f} | {1e3 * r['inference_seconds_per_decision']:.3f} |")
     return "\n".join(lines) + "\n"
 
 
