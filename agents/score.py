@@ -27,31 +27,8 @@ import argparse
 import json
 import sys
 
-import numpy as np
-
 from agents.evaluation.env_factory import UserError, check_env_id
-from agents.evaluation.score_tables import FOLDER, read_table
-
-TIE = 1e-6  # a difference whose interval lies within ±TIE × the reference's mean is none
-
-
-def episode_seeds(table: dict, episodes: int | None) -> list[list[int]]:
-    """The member seeds to run, seed group by seed group: the union of the references'
-    (each group's longest row), cut to the first ``episodes`` of each group."""
-    groups = table["seeds"]["groups"]
-    rows = [[] for _ in range(groups)]
-    for p in table["policies"].values():
-        for g, seeds in enumerate(p["seeds"]):
-            if len(seeds) > len(rows[g]):
-                rows[g] = list(seeds)
-    most = min(len(r) for r in rows)
-    if episodes is not None:
-        if isinstance(episodes, bool) or episodes < 1 or episodes > most:
-            raise UserError(f"--episodes {episodes} must be in 1 .. {most} (the episodes per seed group the "
-                            f"table of {table['id']} holds)")
-        rows = [r[:episodes] for r in rows]
-    return rows
-
+from agents.evaluation.score_tables import FOLDER, episode_seeds, read_table, score
 
 def make_policy(spec: str, table: dict):
     """The policy of ``--policy``: a baseline name, or a trained run (anything else)."""
@@ -93,41 +70,6 @@ def planner(spec: str):
 def _forcing_of(entry: dict):
     constant = entry.get("constant")
     return None if constant is None else {"a": constant[0], "f": constant[1]}
-
-
-def score(policy, table: dict, episodes: int | None = None, progress: bool = False,
-          time_to_target: bool = False) -> dict:
-    """``policy`` on the table's test episodes, against each of its references; with
-    ``time_to_target`` also every segment's time to target, per seed group
-    (``segments``, as :func:`agents.evaluation.scoring.evaluate` gives them)."""
-    from agents.evaluation.rollouts import run_episodes
-    from agents.evaluation.stats import interval, mean_difference, verdict
-    from agents.evaluation.time_to_target import json_segments
-
-    rows = episode_seeds(table, episodes)
-    runs = [run_episodes(table["id"], policy, len(seeds), seeds, table["env_kwargs"], progress, trace=time_to_target)
-            for seeds in rows]
-    returns = [r.returns.tolist() for r in runs]
-    mine = interval(returns, "mean")
-    out = {"id": table["id"], "policy": policy.name, "episodes": sum(len(r) for r in rows), "seeds": rows,
-           "returns": returns, "mean": mine, "references": {}}
-    if time_to_target:
-        out["segments"] = [json_segments(r.trace) for r in runs]
-    by_seed = {s: r for row_s, row_r in zip(rows, returns) for s, r in zip(row_s, row_r)}
-    for name, ref in table["policies"].items():
-        # the reference's episodes among those scored, in its own seed groups
-        pairs = [[(by_seed[s], r) for s, r in zip(ss, rr) if s in by_seed] for ss, rr in zip(ref["seeds"], ref["returns"])]
-        pairs = [p for p in pairs if p]
-        width = min(len(p) for p in pairs)
-        x = np.array([[a for a, _ in p[:width]] for p in pairs])
-        y = np.array([[b for _, b in p[:width]] for p in pairs])
-        d = mean_difference(x, y, paired=True)
-        # the same policy run again (the best constant against its own row) differs by
-        # rounding only, in float32 observations and the summation order of its returns
-        same = max(abs(d["lo"]), abs(d["hi"])) <= TIE * max(1.0, abs(float(y.mean())))
-        out["references"][name] = {"mean": float(y.mean()), "episodes": int(y.size), "difference": d,
-                                   "verdict": "equals" if same else verdict(d)}
-    return out
 
 
 def main(argv=None) -> int:

@@ -7,8 +7,8 @@ On each id (default DropLocking-v1 and -v2) PPO trains ``--seeds`` runs per expl
 variant (:data:`VARIANTS`: changes to the id's registered block of
 agents/training/hyperparams.yml), at the block's budget unless ``--timesteps`` says
 otherwise; each run's best validated model (else its final one) is then scored on the
-id's score-table test episodes (:func:`agents.score.score`) against the table's best
-constant. A run *escapes the trap* where its mean return is at least 90 % of the best
+id's score-table test episodes (:func:`agents.evaluation.score_tables.score`) against
+the table's best constant. A run *escapes the trap* where its mean return is at least 90 % of the best
 constant's on the same episodes.
 
 Every training run is a train.py folder under ``--out`` (a killed run resumes from its
@@ -40,6 +40,10 @@ VARIANTS = {
     "fresh": {"use_sde": False, "log_std_init": LOG_STD},  # a new draw every step
     "held-25": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 25},
     "held-rollout": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 128},  # one draw a rollout
+    # a spread of 0.05 (log 0.05 = -3.0): jitter of that size held for an episode keeps most
+    # of a lock, drawn afresh every step it destroys it
+    "fresh-small": {"use_sde": False, "log_std_init": -3.0},
+    "held-rollout-small": {"use_sde": False, "log_std_init": -3.0, "noise_hold": 128},
 }
 VERSION = 2  # part of every score's cache key
 
@@ -80,9 +84,8 @@ def tasks(out: Path, ids, variants, seeds: int, timesteps: int | None, config: P
 
 def score_run(run: Path, env_id: str) -> dict:
     """The run's model on the score table's test episodes, against its best constant."""
-    from agents.evaluation.score_tables import read_table
+    from agents.evaluation.score_tables import read_table, score
     from agents.policies.timed import TimedPolicy
-    from agents.score import score
     from agents.training.trained_policy import load_policy
 
     model = run / "best" if (run / "best" / "model.zip").exists() else run

@@ -9,8 +9,8 @@ tables have 5 groups, v2 tables one):
 
 - the planner (:class:`agents.policies.planner.CEMPlanner`, by default at its
   ``HEADLINE`` setting: B 32, H 20, k 5, 3 CEM rounds), scored by
-  :func:`agents.score.score` against every row of the table on the same episodes (paired
-  differences), with its time to target and what its decisions cost; on the ids of
+  :func:`agents.evaluation.score_tables.score` against every row of the table on the
+  same episodes (paired differences), with its time to target and what its decisions cost; on the ids of
   ``--warm`` also the planner whose first mean is the table's best constant;
 - where the table records no times to target (v2), its constant rows run again on those
   episodes for theirs (their returns are the table's);
@@ -48,7 +48,7 @@ SCORES = Path("docs", "data", "scores")
 
 def test_seeds(table: dict, episodes: int) -> tuple[int, list[list[int]]]:
     """Episodes per seed group, and the member seeds of each group, for ``episodes`` in all."""
-    from agents.score import episode_seeds
+    from agents.evaluation.score_tables import episode_seeds
 
     per_group = math.ceil(episodes / table["seeds"]["groups"])
     return per_group, episode_seeds(table, per_group)
@@ -73,7 +73,7 @@ def constant_rows(table: dict) -> dict:
 
 
 def _scored(policy, table, per_group, extra: dict | None = None) -> dict:
-    from agents.score import score
+    from agents.evaluation.score_tables import score
 
     t0, cpu0 = time.perf_counter(), time.process_time()
     out = score(policy, table, per_group, time_to_target=True)
