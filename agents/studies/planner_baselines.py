@@ -10,8 +10,9 @@ tables have 5 groups, v2 tables one):
 - the planner (:class:`agents.policies.planner.CEMPlanner`, by default at its
   ``HEADLINE`` setting: B 32, H 20, k 5, 3 CEM rounds), scored by
   :func:`agents.evaluation.score_tables.score` against every row of the table on the
-  same episodes (paired differences), with its time to target and what its decisions cost; on the ids of
-  ``--warm`` also the planner whose first mean is the table's best constant;
+  same episodes (paired differences), with its time to target and what its decisions
+  cost; on the ids of ``--warm`` also the planner whose first mean is the table's best
+  constant;
 - where the table records no times to target (v2), its constant rows run again on those
   episodes for theirs (their returns are the table's);
 - where the table has no open-loop schedule (v2), a CMA-ES schedule searched here on
