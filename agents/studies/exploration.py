@@ -35,6 +35,7 @@ FRACTION = 0.9  # of the best constant's return: what escaping the trap means
 # The spread of Locking-v1's registered gSDE block (log_std_init -1.78), given to the
 # Gaussian variants so that they differ from it in how the noise moves, not in its size.
 LOG_STD = -1.78
+SLOW = {"gamma": 0.99, "clip_range": 0.1, "n_epochs": 4, "batch_size": 1024, "learning_rate": 0.000194}
 VARIANTS = {
     "registered": {},
     "fresh": {"use_sde": False, "log_std_init": LOG_STD},  # a new draw every step
@@ -44,6 +45,10 @@ VARIANTS = {
     # of a lock, drawn afresh every step it destroys it
     "fresh-small": {"use_sde": False, "log_std_init": -3.0},
     "held-rollout-small": {"use_sde": False, "log_std_init": -3.0, "noise_hold": 128},
+    # RecurrentPPO's Locking-v1 optimisation (the learner that holds the lock in
+    # docs/BASELINES.md): a longer horizon and smaller, fewer updates
+    "registered-slow": dict(SLOW),
+    "held-rollout-slow": {"use_sde": False, "log_std_init": LOG_STD, "noise_hold": 128, **SLOW},
 }
 VERSION = 2  # part of every score's cache key
 
