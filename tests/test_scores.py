@@ -151,3 +151,16 @@ def test_v2_tables_keep_the_references_episodes_and_seeds():
     assert shape["seeds"]["episodes"] == data["oracle_seeds"]
     polygon = tables["drop_env/DropPolygon-v2"]["policies"]["best-constant"]
     assert polygon["constant"] == data["drop_env/DropPolygon-v2"]["targets"]["4"]["constant"]
+
+
+def test_tables_take_the_planners_runs_as_they_were_cached():
+    from agents.studies.planner_baselines import planner_file
+
+    tables = _committed()
+    with_planner = [t for t in tables.values() if "planner" in t["policies"]]
+    assert len(with_planner) == len(tables)  # the planner ran on every id with a table
+    for t in with_planner:
+        run = json.loads((ROOT / scores.PLANNER / t["id"].split("/")[-1] / planner_file()).read_text())
+        row = t["policies"]["planner"]
+        assert row["returns"] == run["returns"] and row["seeds"] == run["seeds"]
+        assert sum(len(x) for g in row["times_to_target"] for x in g) == sum(len(g) for g in run["segments"])

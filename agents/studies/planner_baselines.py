@@ -44,6 +44,7 @@ SETTING = tuple(HEADLINE[k] for k in ("batch", "horizon", "every"))  # B, H, k
 CMA = {"segments": 8, "popsize": 12, "episodes": 2, "generations": 15, "sigma0": 0.05}
 VERSION = 1  # part of every cache key: raise it when a run's computation changes
 WARM = "planner-from-best-constant"  # the planner whose first mean is the best constant
+PLANNERS = ("planner", WARM)
 SCORES = Path("docs", "data", "scores")
 
 
@@ -123,6 +124,11 @@ def run_cma(table: dict, per_group: int) -> dict:
     return _scored(r.policy, table, per_group, extra)
 
 
+def planner_file(setting=SETTING, warm: bool = False) -> str:
+    """The cache file of the planner's run on an id, under ``--out``/cache/<id>/."""
+    return ("planner-warm" if warm else "planner") + "-B{}-H{}-k{}.json".format(*setting)
+
+
 def runs_of(env_id: str, episodes: int, setting, cache: Path, scores: Path, warm: bool = False) -> dict:
     """Every run of one id (cached): the planner (and with ``warm`` the planner started
     from the best constant), the constant rows without times, CMA-ES."""
@@ -132,12 +138,11 @@ def runs_of(env_id: str, episodes: int, setting, cache: Path, scores: Path, warm
     per_group, seeds = test_seeds(table, episodes)
     key = {"version": VERSION, "id": env_id, "seeds": seeds, "table_version": table["version"]}
     d = cache / short(env_id)
-    out = {"table": table, "planner": cached(d / "planner-B{}-H{}-k{}.json".format(*setting),
-                                             lambda: run_planner(table, per_group, setting),
+    out = {"table": table, "planner": cached(d / planner_file(setting), lambda: run_planner(table, per_group, setting),
                                              {**key, "setting": list(setting)})}
     if warm:
-        out[WARM] = cached(d / "planner-warm-B{}-H{}-k{}.json".format(*setting),
-                           lambda: run_planner(table, per_group, setting, warm=True), {**key, "setting": list(setting)})
+        out[WARM] = cached(d / planner_file(setting, warm=True), lambda: run_planner(table, per_group, setting, warm=True),
+                           {**key, "setting": list(setting)})
     for name, pol in constant_rows(table).items():
         out[name] = cached(d / f"{name}.json", lambda pol=pol: _scored(pol, table, per_group), key)
     if "open-loop-cma" not in table["policies"]:
@@ -177,6 +182,8 @@ def rows_of(runs: dict) -> list[dict]:
     policies = {"planner": (mine, planner["segments"])}
     rerun_gap = {}
     for name, entry in table["policies"].items():
+        if name in PLANNERS:  # the rows the score tables take from this study's own runs
+            continue
         rerun = runs.get(name)
         returns = _table_returns(entry, seeds)
         policies[name] = (returns, rerun["segments"] if rerun is not None else _table_segments(entry, seeds))

@@ -12,6 +12,11 @@ the studies left, never typed by hand:
   runs/refs): the best constant of the id's default target and
   the oracles, one episode per member seed 2 000 000 + k (times to target not measured).
 
+Every table also takes the planner's rows where :mod:`agents.studies.planner_baselines`
+ran it on that id (``--planner``, default docs/data/planner/cache): ``planner`` and
+``planner-from-best-constant``, on the test episodes it ran (a subset of the table's), with
+their times to target and the cost of a decision.
+
 A source that is missing is skipped and said so; the tables of the other ids are written.
 """
 from __future__ import annotations
@@ -28,6 +33,7 @@ from agents.evaluation.score_tables import FOLDER, FORMAT, THRESHOLD_POLICY, tab
 BASELINES = Path("docs", "data", "baselines")
 # references.py's output (--out runs/refs), copied beside the v1 study's data
 REFERENCES = Path("docs", "data", "references", "references.json")
+PLANNER = Path("docs", "data", "planner", "cache")  # planner_baselines' runs
 V1_IDS = ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1")
 V1_TEST_SEEDS = "member e of seed s: 1000000 + 1000 s + e"
 V1_SEED, V2_SEED = 1_000_000, 2_000_000  # agents.evaluation.scoring's and drop_env.envs.references' test seeds
@@ -116,6 +122,25 @@ def v2_tables(data: dict, source: Path, machine: dict) -> list[dict]:
     return out
 
 
+def planner_rows(env_id: str, folder: Path) -> dict:
+    """The planner's runs on ``env_id`` under ``folder`` (planner_baselines' cache), as rows."""
+    from agents.studies.cache import short
+    from agents.studies.planner_baselines import HEADLINE, PLANNERS, planner_file
+
+    rows = {}
+    for name in PLANNERS:
+        path = folder / short(env_id) / planner_file(warm=name != "planner")
+        if not path.is_file():
+            continue
+        r = json.loads(path.read_text())
+        shape = (len(r["seeds"]), len(r["seeds"][0]))
+        rows[name] = {"returns": r["returns"], "seeds": r["seeds"], "mean": _mean(r["returns"]),
+                      "times_to_target": _times(r["segments"], shape), "setting": HEADLINE,
+                      "decision_seconds": r["decision_seconds"],
+                      "member_steps_per_decision": r["member_steps_per_decision"], "load": r["load"]}
+    return rows
+
+
 def _table(env_id, budget, seeds, env_kwargs, policies, machine, source) -> dict:
     if THRESHOLD_POLICY not in policies:
         raise ValueError(f"{source['file']}: {env_id} has no {THRESHOLD_POLICY} entry for its reward threshold")
@@ -148,6 +173,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.studies.scores", description=__doc__.split("\n")[0])
     p.add_argument("--baselines", type=Path, default=BASELINES, help=f"the v1 study's data (default {BASELINES})")
     p.add_argument("--references", type=Path, default=REFERENCES, help=f"the v2 references (default {REFERENCES})")
+    p.add_argument("--planner", type=Path, default=PLANNER, help=f"the planner's runs (default {PLANNER})")
     p.add_argument("--out", type=Path, default=FOLDER, help=f"the tables' folder (default {FOLDER})")
     args = p.parse_args(argv)
     if args.out.exists() and not args.out.is_dir():
@@ -165,6 +191,8 @@ def main(argv=None) -> int:
     else:
         print(f"v2 ids: no {args.references}; skipped (python -m drop_env.envs.references --seeds 32 "
               f"--oracle-seeds 128 --out runs/refs writes it; make docs-scores copies it)", file=sys.stderr)
+    for t in tables:
+        t["policies"].update(planner_rows(t["id"], args.planner))
     for t, path in zip(tables, write(tables, args.out)):
         print(f"{t['id']}: reward_threshold {t['reward_threshold']!r} ({THRESHOLD_POLICY}), "
               f"{len(t['policies'])} policies -> {path}")
