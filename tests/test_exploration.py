@@ -1,5 +1,6 @@
-"""The exploration study's variants (agents.studies.exploration): each is the id's
-registered block with its changes and loads as a PPO config; bad input is one line; a
+"""The exploration study's variants (agents.studies.exploration): each is the id's base
+block with its changes and loads as a PPO config; the registered locking blocks are the
+variant the study chose; bad input is one line; a
 timed policy counts every member decision."""
 from __future__ import annotations
 
@@ -20,10 +21,9 @@ from agents.training.hyperparams import DEFAULT_FILE, PPOConfig  # noqa: E402
 
 @pytest.mark.parametrize("env_id", exploration.IDS)
 @pytest.mark.parametrize("variant", list(exploration.VARIANTS))
-def test_a_variant_is_the_registered_block_with_its_changes(env_id, variant, tmp_path):
-    registered = yaml.safe_load(DEFAULT_FILE.read_text())
-    own = registered.get(env_id) or registered["default"]
-    block = exploration.variant_block(env_id, exploration.VARIANTS[variant], DEFAULT_FILE)
+def test_a_variant_is_the_base_block_with_its_changes(env_id, variant, tmp_path):
+    own = yaml.safe_load(exploration.BASE.read_text())[env_id]
+    block = exploration.variant_block(env_id, exploration.VARIANTS[variant], exploration.BASE)
     changes = dict(exploration.VARIANTS[variant])
     if "log_std_init" in changes:
         assert block["policy_kwargs"] == {**own.get("policy_kwargs", {}), "log_std_init": changes.pop("log_std_init")}
@@ -37,8 +37,14 @@ def test_a_variant_is_the_registered_block_with_its_changes(env_id, variant, tmp
     assert cfg.noise_hold == block.get("noise_hold", 1) and cfg.use_sde == bool(block.get("use_sde"))
 
 
+@pytest.mark.parametrize("env_id", exploration.IDS)
+def test_the_registered_locking_blocks_are_the_chosen_variant(env_id):
+    chosen = exploration.variant_block(env_id, exploration.VARIANTS["held-rollout-slow"], exploration.BASE)
+    assert PPOConfig.from_file(DEFAULT_FILE, env_id) == PPOConfig.from_dict(chosen)
+
+
 @pytest.mark.parametrize("argv, message", [
-    (["--variants", "nope"], "exploration: unknown variant(s) nope; use some of registered"),
+    (["--variants", "nope"], "exploration: unknown variant(s) nope; use some of previous"),
     (["--seeds", "0"], "exploration: --seeds 0 must be >= 1"),
     (["--timesteps", "0"], "exploration: --timesteps 0 must be >= 1"),
 ])

@@ -208,7 +208,9 @@ def test_v1_blocks_and_the_default_env():
     for algo, policy in (("ppo", "MultiInputPolicy"), ("recurrent-ppo", "MultiInputLstmPolicy")):
         shape = PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropShape-v1", algo)
         assert shape.policy == policy and shape.normalize["norm_obs_keys"] == ["observation"]
-        assert PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropLocking-v1", algo).use_sde
+        lock = PPOConfig.from_file(DEFAULT_FILE, "drop_env/DropLocking-v1", algo)
+        # PPO explores with held noise (docs/EXPLORATION.md), RecurrentPPO with gSDE
+        assert (lock.noise_hold, lock.use_sde) == ((128, False) if algo == "ppo" else (1, True))
     # every v1 id has its own tuned block for both algorithms, not the default block
     blocks = yaml.safe_load(DEFAULT_FILE.read_text())
     for env_id in ("drop_env/DropPolygon-v1", "drop_env/DropLocking-v1", "drop_env/DropShape-v1"):

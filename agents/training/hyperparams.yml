@@ -69,15 +69,31 @@ drop_env/DropPolygon-v1:
     net_arch: [64, 64]
     log_std_init: -1.1
 
-# agents.search winner (4 trials x 16384 steps, seed 0, validation seeds)
+# Locking: exploration noise held for a rollout and RecurrentPPO's slower optimisation, the
+# best of the exploration comparison (python -m agents.studies.exploration, docs/EXPLORATION.md:
+# 8 variants x 5 seeds x 40960 steps); before it, the agents.search winner (gSDE,
+# learning_rate 0.000148, gamma 0.9, clip_range 0.2), whose runs all fell into the trap.
 drop_env/DropLocking-v1:
   <<: *default
-  use_sde: true
-  sde_sample_freq: -1
-  learning_rate: 0.000148
-  gamma: 0.9
+  noise_hold: 128
+  learning_rate: 0.000194
+  gamma: 0.99
   ent_coef: 0.01
-  clip_range: 0.2
+  clip_range: 0.1
+  n_epochs: 4
+  batch_size: 1024
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.78
+
+drop_env/DropLocking-v2:
+  <<: *default
+  noise_hold: 128
+  learning_rate: 0.000194
+  gamma: 0.99
+  clip_range: 0.1
+  n_epochs: 4
+  batch_size: 1024
   policy_kwargs:
     net_arch: [64, 64]
     log_std_init: -1.78
