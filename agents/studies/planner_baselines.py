@@ -48,7 +48,7 @@ PLANNERS = ("planner", WARM)
 SCORES = Path("docs", "data", "scores")
 
 
-def test_seeds(table: dict, episodes: int) -> tuple[int, list[list[int]]]:
+def scored_seeds(table: dict, episodes: int) -> tuple[int, list[list[int]]]:
     """Episodes per seed group, and the member seeds of each group, for ``episodes`` in all."""
     from agents.evaluation.score_tables import episode_seeds
 
@@ -82,7 +82,7 @@ def _scored(policy, table, per_group, extra: dict | None = None) -> dict:
     out.update(wall_seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - cpu0, **(extra or {}))
     if hasattr(policy, "decision_seconds"):
         d = np.asarray(policy.decision_seconds)
-        # a decision plans for every member of its group at once: per member it is 1 / group of it
+        # a decision plans every member of its group at once: its time and steps are shared among them
         member_decisions = len(d) * per_group
         out.update(decisions=member_decisions, decision_seconds=float(d.sum() / member_decisions),
                    member_steps=int(policy.member_steps),
@@ -135,7 +135,7 @@ def runs_of(env_id: str, episodes: int, setting, cache: Path, scores: Path, warm
     from agents.evaluation.score_tables import read_table
 
     table = read_table(env_id, scores)
-    per_group, seeds = test_seeds(table, episodes)
+    per_group, seeds = scored_seeds(table, episodes)
     key = {"version": VERSION, "id": env_id, "seeds": seeds, "table_version": table["version"]}
     d = cache / short(env_id)
     out = {"table": table, "planner": cached(d / planner_file(setting), lambda: run_planner(table, per_group, setting),
