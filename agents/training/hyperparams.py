@@ -291,9 +291,6 @@ class OffPolicyConfig(_Block):
             object.__setattr__(self, "her", {**HER_DEFAULTS, **self.her})
         elif self.her is not False:
             raise ValueError(f"her={self.her!r} must be true, false or a mapping of HerReplayBuffer options")
-        if self.noise_hold > 1 and self.use_sde:
-            raise ValueError(f"noise_hold={self.noise_hold} holds the Gaussian's noise, and use_sde replaces it with "
-                             "gSDE's; choose one")
         _check_env_and_policy(self)
 
     @property
