@@ -99,6 +99,14 @@ def summarize(per_seed: list[list[dict]], reps: int = 1000, seed: int = 0, level
     return out
 
 
+def reached_share(never: dict | None) -> dict | None:
+    """The share of segments reached, with its interval, from :func:`summarize`'s share
+    never reached (None where there were no segments)."""
+    if never is None:
+        return None
+    return {"value": 1.0 - never["value"], "lo": 1.0 - never["hi"], "hi": 1.0 - never["lo"]}
+
+
 def ratio(median: float, reference: float | None) -> float | None:
     """median / reference; None where either is missing or not reached, or the reference is 0."""
     if reference is None or median is None or not math.isfinite(median) or not math.isfinite(reference) \

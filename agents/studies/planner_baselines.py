@@ -173,8 +173,7 @@ def rows_of(runs: dict) -> list[dict]:
     """Per policy on the planner's episodes: return, the planner's paired difference to it,
     time to target and switched segments reached."""
     from agents.evaluation.stats import interval, mean_difference
-    from agents.evaluation.time_to_target import summarize
-    from agents.studies.planner_sweep import _reached_share
+    from agents.evaluation.time_to_target import reached_share, summarize
 
     table, planner = runs["table"], runs["planner"]
     seeds = planner["seeds"]
@@ -203,7 +202,7 @@ def rows_of(runs: dict) -> list[dict]:
             ttt = summarize(segs, reps=2000)
             sw = summarize([[s for s in g if s["step"] > 0] for g in segs], reps=2000)
             row.update(median_time_to_target=ttt["median"], segments=ttt["segments"],
-                       switched_segments=sw["segments"], switched_reached=_reached_share(sw["never"]))
+                       switched_segments=sw["segments"], switched_reached=reached_share(sw["never"]))
         out.append(row)
     return out
 

@@ -123,13 +123,6 @@ def _reached(segs) -> float:
         if segs else math.nan
 
 
-def _reached_share(never: dict | None) -> dict | None:
-    """The share of segments reached, with its interval, from the share never reached."""
-    if never is None:
-        return None
-    return {"value": 1.0 - never["value"], "lo": 1.0 - never["hi"], "hi": 1.0 - never["lo"]}
-
-
 def _boot_mean(values, reps=10_000, seed=0) -> list[float]:
     x = np.asarray(values, float)
     rng = np.random.default_rng(seed)
@@ -168,7 +161,7 @@ def sweep_table(results) -> tuple[str, dict]:
 
 
 def headline_table(planner, oracle) -> tuple[str, dict]:
-    from agents.evaluation.time_to_target import summarize
+    from agents.evaluation.time_to_target import reached_share, summarize
 
     rows, summary = [], {}
     for env_id in planner:
@@ -182,7 +175,7 @@ def headline_table(planner, oracle) -> tuple[str, dict]:
             s[name] = {"return": float(np.mean(returns)), "return_interval": _boot_mean(returns),
                        "median_time_to_target": ttt["median"],
                        "switched_segments": sw["segments"],
-                       "switched_reached": _reached_share(sw["never"]),
+                       "switched_reached": reached_share(sw["never"]),
                        "blow_ups": int(sum(e["blew_up"] for e in eps)), "episodes": len(eps)}
             if name == "planner":
                 s[name]["decision_seconds"] = float(np.mean([e["decision_seconds"] for e in eps]))
