@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -241,10 +240,12 @@ def markdown(result: dict) -> str:
     return "\n".join(lines + cost) + "\n"
 
 
-def summary(runs_by_id: dict, setting, episodes: int, load: float) -> dict:
+def summary(runs_by_id: dict, setting, episodes: int) -> dict:
     out = {"setting": {"batch": setting[0], "horizon": setting[1], "every": setting[2],
                        "iterations": HEADLINE["iterations"]},
-           "episodes": episodes, "ids": {}, "machine": machine(load)}
+           "episodes": episodes, "ids": {},
+           # the machine, not its load now: each id's cost carries the load its runs saw
+           "machine": {k: v for k, v in machine().items() if k in ("cpus", "processor")}}
     for env_id, runs in runs_by_id.items():
         p = runs["planner"]
         n = p["episodes"]
@@ -276,7 +277,6 @@ def main(argv=None) -> int:
             print(f"planner_baselines: --{name} {getattr(args, name)} must be an integer >= 1", file=sys.stderr)
             return 2
     setting = (args.batch, args.horizon, args.every)
-    load = os.getloadavg()[0]
     try:
         ids = args.ids or tabled_ids(args.scores)
         runs = {}
@@ -288,7 +288,7 @@ def main(argv=None) -> int:
     except UserError as e:
         print(f"planner_baselines: {e}", file=sys.stderr)
         return 2
-    result = summary(runs, setting, args.episodes, load)
+    result = summary(runs, setting, args.episodes)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "planner_baselines.json").write_text(json.dumps(result, indent=1))
     (args.out / "planner_baselines.md").write_text(markdown(result))
